@@ -1,0 +1,1 @@
+"""Planning: problem and path types, the exact geometry kernel, A*, pruning, PSO, APSO, baselines."""

@@ -1,0 +1,218 @@
+"""The exact geometry kernel: is a straight segment valid against blocked cells grown by a clearance?
+
+DESIGN.md: the configuration-space obstacle of a blocked cell is the cell grown by `c` on every
+side (a square of side s + 2c). A segment is valid when it does not enter the open interior of
+any grown cell and stays at least `c` inside the map border. Touching is allowed with a
+tolerance of 1e-9 m. This replaces the paper's circle test of Eq. 8-9, which leaves gaps between
+cells or closes corridors.
+
+The test per (segment, grown cell) is a strict Liang-Barsky clip against the grown square shrunk
+by the tolerance: the segment is invalid when the clipped parameter interval has positive length.
+
+    y ^     grown cell (open)         the segment enters the open square
+      |   +-----------------+         iff t_enter < t_exit after clipping
+      |   |   +---------+   |         x and y slabs; a segment that only
+      |   |   | blocked |   |  c      touches an edge or a corner gives
+      |   |   +---------+   |         t_enter == t_exit and is valid.
+      |   +-----------------+
+      +------------------------> x
+
+Candidate cells are visited column by column along the segment (the x-slab of each column
+grown by c, and the y-range the segment covers inside it), so the cost grows with the
+segment's length in cells, not with the map's area. Compiled with numba; a plain-numpy
+reference (`segments_valid_reference`, all segments x all blocked cells) is kept for tests.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from worlds.grid import Grid
+
+TOUCH_TOL_M = 1e-9  # touching a grown obstacle is allowed up to this penetration [m]
+
+
+@numba.njit(cache=True, inline="always")
+def _hits_open_box(x0, y0, dx, dy, xlo, xhi, ylo, yhi):
+    """True when segment (x0, y0) + t (dx, dy), t in [0, 1], meets the open box's interior."""
+    t0 = 0.0
+    t1 = 1.0
+    if dx == 0.0:
+        if not (xlo < x0 < xhi):
+            return False
+    else:
+        ta = (xlo - x0) / dx
+        tb = (xhi - x0) / dx
+        if ta > tb:
+            ta, tb = tb, ta
+        t0 = max(t0, ta)
+        t1 = min(t1, tb)
+    if dy == 0.0:
+        if not (ylo < y0 < yhi):
+            return False
+    else:
+        ta = (ylo - y0) / dy
+        tb = (yhi - y0) / dy
+        if ta > tb:
+            ta, tb = tb, ta
+        t0 = max(t0, ta)
+        t1 = min(t1, tb)
+    return t0 < t1
+
+
+@numba.njit(cache=True)
+def _segment_valid(blocked, s, c, tol, x0, y0, x1, y1):
+    height, width = blocked.shape
+    # Border: the map shrunk by c is convex, so both endpoints inside means the whole segment is.
+    lo = c - tol
+    hix = width * s - c + tol
+    hiy = height * s - c + tol
+    if not (lo <= x0 <= hix and lo <= x1 <= hix and lo <= y0 <= hiy and lo <= y1 <= hiy):
+        return False
+    if not (math.isfinite(x0) and math.isfinite(y0) and math.isfinite(x1) and math.isfinite(y1)):
+        return False
+    dx = x1 - x0
+    dy = y1 - y0
+    xmin = min(x0, x1)
+    xmax = max(x0, x1)
+    col_lo = max(int(math.floor((xmin - c) / s)), 0)
+    col_hi = min(int(math.floor((xmax + c) / s)), width - 1)
+    for col in range(col_lo, col_hi + 1):
+        bxlo = col * s - c + tol
+        bxhi = (col + 1) * s + c - tol
+        # y-range of the segment over this column's grown x-slab.
+        if dx == 0.0:
+            ya = y0
+            yb = y1
+        else:
+            ta = (max(bxlo, xmin) - x0) / dx
+            tb = (min(bxhi, xmax) - x0) / dx
+            ta = min(max(ta, 0.0), 1.0)
+            tb = min(max(tb, 0.0), 1.0)
+            ya = y0 + ta * dy
+            yb = y0 + tb * dy
+        ymin = min(ya, yb)
+        ymax = max(ya, yb)
+        row_lo = max(int(math.floor((ymin - c) / s)), 0)
+        row_hi = min(int(math.floor((ymax + c) / s)), height - 1)
+        for row in range(row_lo, row_hi + 1):
+            if blocked[row, col]:
+                if _hits_open_box(
+                    x0, y0, dx, dy, bxlo, bxhi, row * s - c + tol, (row + 1) * s + c - tol
+                ):
+                    return False
+    return True
+
+
+@numba.njit(cache=True)
+def _segments_valid(blocked, s, c, tol, a, b):
+    n = a.shape[0]
+    out = np.empty(n, dtype=np.bool_)
+    for k in range(n):
+        out[k] = _segment_valid(blocked, s, c, tol, a[k, 0], a[k, 1], b[k, 0], b[k, 1])
+    return out
+
+
+@numba.njit(cache=True)
+def _polylines_valid(blocked, s, c, tol, pts):
+    """pts: (m, n, 2) polylines; True where every segment of polyline k is valid."""
+    m, n = pts.shape[0], pts.shape[1]
+    out = np.empty(m, dtype=np.bool_)
+    for k in range(m):
+        ok = True
+        for q in range(n - 1):
+            if not _segment_valid(
+                blocked, s, c, tol, pts[k, q, 0], pts[k, q, 1], pts[k, q + 1, 0], pts[k, q + 1, 1]
+            ):
+                ok = False
+                break
+        out[k] = ok
+    return out
+
+
+class Collision:
+    """The exact kernel bound to one grid and one clearance (arrays prepared once)."""
+
+    def __init__(self, grid: Grid, clearance_m: float, tol_m: float = TOUCH_TOL_M) -> None:
+        if not (math.isfinite(clearance_m) and clearance_m >= 0):
+            raise ValueError(f"clearance must be a finite number >= 0, got {clearance_m!r}")
+        self.grid = grid
+        self.clearance_m = float(clearance_m)
+        self.tol_m = float(tol_m)
+        self._blocked = np.ascontiguousarray(grid.blocked, dtype=np.bool_)
+        self._s = float(grid.cell_size_m)
+
+    def segments_valid(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Validity of the segments a[k] -> b[k]; a, b are (m, 2) arrays in metres."""
+        a = np.ascontiguousarray(a, dtype=np.float64).reshape(-1, 2)
+        b = np.ascontiguousarray(b, dtype=np.float64).reshape(-1, 2)
+        if a.shape != b.shape:
+            raise ValueError(f"segment endpoint arrays differ in shape: {a.shape} vs {b.shape}")
+        return _segments_valid(self._blocked, self._s, self.clearance_m, self.tol_m, a, b)
+
+    def segment_valid(self, a, b) -> bool:
+        return bool(
+            _segment_valid(
+                self._blocked, self._s, self.clearance_m, self.tol_m,
+                float(a[0]), float(a[1]), float(b[0]), float(b[1]),
+            )
+        )
+
+    def points_valid(self, p: np.ndarray) -> np.ndarray:
+        """Validity of points (zero-length segments), (m, 2) in metres."""
+        return self.segments_valid(p, p)
+
+    def polylines_valid(self, pts: np.ndarray) -> np.ndarray:
+        """(m, n, 2) batch of polylines -> (m,) bool, every segment valid."""
+        pts = np.ascontiguousarray(pts, dtype=np.float64)
+        return _polylines_valid(self._blocked, self._s, self.clearance_m, self.tol_m, pts)
+
+    def path_valid(self, waypoints: np.ndarray) -> bool:
+        """True when every segment of the polyline is valid (a single point: the point is)."""
+        w = np.asarray(waypoints, dtype=np.float64).reshape(-1, 2)
+        if len(w) == 1:
+            return bool(self.points_valid(w)[0])
+        return bool(self.segments_valid(w[:-1], w[1:]).all())
+
+    def first_invalid_segment(self, waypoints: np.ndarray) -> int | None:
+        """Index of the first invalid segment of a polyline, or None when all are valid."""
+        w = np.asarray(waypoints, dtype=np.float64).reshape(-1, 2)
+        bad = np.flatnonzero(~self.segments_valid(w[:-1], w[1:]))
+        return int(bad[0]) if len(bad) else None
+
+
+def segments_valid_reference(
+    grid: Grid, clearance_m: float, a: np.ndarray, b: np.ndarray, tol_m: float = TOUCH_TOL_M
+) -> np.ndarray:
+    """Plain-numpy statement of the same rule: every segment against every grown blocked cell.
+
+    Memory is O(segments x blocked cells); meant for tests and small maps, not for planning.
+    """
+    a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
+    s, c = grid.cell_size_m, clearance_m
+    w_m, h_m = grid.size_m
+    pts = np.concatenate([a, b], axis=0)
+    inside = (pts[:, 0] >= c - tol_m) & (pts[:, 0] <= w_m - c + tol_m)
+    inside &= (pts[:, 1] >= c - tol_m) & (pts[:, 1] <= h_m - c + tol_m)
+    border_ok = inside[: len(a)] & inside[len(a):]
+    ij = grid.blocked_index.astype(np.float64)  # (k, 2) 0-based (col, row)
+    if len(ij) == 0:
+        return border_ok
+    lo = ij * s - c + tol_m  # (k, 2)
+    hi = (ij + 1) * s + c - tol_m
+    p0 = a[:, None, :]  # (m, 1, 2)
+    d = (b - a)[:, None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ta = (lo[None] - p0) / d
+        tb = (hi[None] - p0) / d
+    t_near = np.where(d == 0, -np.inf, np.minimum(ta, tb))
+    t_far = np.where(d == 0, np.inf, np.maximum(ta, tb))
+    parallel_out = (d == 0) & ~((lo[None] < p0) & (p0 < hi[None]))
+    t0 = np.maximum(0.0, t_near.max(axis=2))
+    t1 = np.minimum(1.0, t_far.min(axis=2))
+    hit = (t0 < t1) & ~parallel_out.any(axis=2)
+    return border_ok & ~hit.any(axis=1)
