@@ -21,7 +21,8 @@ class MotionModel:
             value = getattr(self, name)
             ok = math.isfinite(value) and (value >= 0 if name == "t_p_s" else value > 0)
             if not ok:
-                raise ValueError(f"{name} must be a finite {'non-negative' if name == 't_p_s' else 'positive'} number, got {value!r}")
+                kind = "non-negative" if name == "t_p_s" else "positive"
+                raise ValueError(f"{name} must be a finite {kind} number, got {value!r}")
 
     def motion_time_s(self, length_m: float, nodes: int, turn_rad: float) -> float:
         """Eq. 33 without C(a): D / v_m + n * t_p + I / v_i."""
