@@ -1,0 +1,174 @@
+"""The paper's improved PSO (Sec. III-B): stochastic inertia weight and stochastic OBL.
+
+Generic over a vectorised objective `f(X: (n, d)) -> (n,)` to be minimised, so APSO's node
+refinement and the benchmark-function study share one implementation. Infeasible points score
++inf (the paper's Eq. 21/23 would give them 0, which under minimisation would win).
+
+One iteration, after the paper's Algorithm 1 and STEP 10-11:
+
+    w      = w_max - (w_max - w_min) * (k / T) * exp(r_b)        Eq. 13, r_b ~ U(-0.1, 0.1)
+    v      = w v + c1 r1 (pbest - x) + c2 r2 (gbest - x)         Eq. 24, |v| <= v_max
+    x      = x + v                                               Eq. 25, clipped to [lb, ub]
+    pbest, gbest updated with f(x)
+    x~     = lb + ub - pbest * r      for every pbest and gbest  Eq. 16
+    keep x~ where f(x~) < f(pbest)                               Eq. 26
+
+Choices the paper leaves open (DESIGN.md), each a field of `PSOParams`:
+- Eq. 16's r, "Gaussian in (0, 1)": r ~ N(0.5, 0.25^2) clipped to [0, 1] (`obl_r="clipped_normal"`),
+  one draw per coordinate; `"uniform"` draws U(0, 1) instead. `obl="plain"` is Eq. 14
+  (r = 1), `obl="none"` switches OBL off (basic PSO).
+- r_b of Eq. 13 is drawn once per iteration (one w for the swarm); r1, r2 per particle and
+  coordinate (Eq. 24).
+- v_max (Eq. 19-20 and the clamp of Eq. 24) is `v_max_frac` * (ub - lb) per coordinate.
+- Bound handling: positions and opposite points are clipped to [lb, ub]; a particle that hits
+  a bound has that velocity component set to zero.
+- Initial positions: uniform in [lb, ub] unless the caller supplies them (APSO uses Eq. 17-18);
+  initial velocities v_max * r (Eq. 19-20), r ~ U(0, 1) per coordinate.
+- gbest is opposed too (Eq. 16, STEP 11); its opposite replaces it only when better (Eq. 26).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+Objective = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class PSOParams:
+    """Hyper-parameters of the improved PSO; defaults are the paper's APSO setting (Sec. V)."""
+
+    population: int = 40
+    iterations: int = 200
+    w_max: float = 0.9
+    w_min: float = 0.4
+    c1: float = 2.0
+    c2: float = 2.0
+    inertia: Literal["stochastic", "linear"] = "stochastic"  # Eq. 13 / Eq. 12
+    r_b: float = 0.1  # half-width of Eq. 13's r_b interval
+    obl: Literal["stochastic", "plain", "none"] = "stochastic"  # Eq. 16 / Eq. 14 / off
+    obl_r: Literal["clipped_normal", "uniform"] = "clipped_normal"
+    obl_r_mean: float = 0.5
+    obl_r_std: float = 0.25
+    v_max_frac: float = 0.2
+
+    def __post_init__(self) -> None:
+        if self.population < 1 or self.iterations < 0:
+            raise ValueError(
+                f"population must be >= 1 and iterations >= 0, got {self.population}, {self.iterations}"
+            )
+        for name in ("w_max", "w_min", "c1", "c2", "r_b", "obl_r_std", "v_max_frac"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value < 0:
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        if self.inertia not in ("stochastic", "linear"):
+            raise ValueError(f"inertia must be 'stochastic' or 'linear', got {self.inertia!r}")
+        if self.obl not in ("stochastic", "plain", "none"):
+            raise ValueError(f"obl must be 'stochastic', 'plain' or 'none', got {self.obl!r}")
+        if self.obl_r not in ("clipped_normal", "uniform"):
+            raise ValueError(f"obl_r must be 'clipped_normal' or 'uniform', got {self.obl_r!r}")
+
+
+BASIC_PSO = PSOParams(inertia="linear", obl="none")  # the paper's "PSO": LDIW (Eq. 12), no OBL
+
+
+@dataclass(frozen=True)
+class PSOResult:
+    """Best point found, its value, the best value after each iteration, and the cost."""
+
+    x: np.ndarray
+    f: float
+    history: np.ndarray  # (iterations + 1,) best f after initialisation and each iteration
+    evaluations: int
+
+
+def inertia_weight(params: PSOParams, k: int, rng: np.random.Generator) -> float:
+    """Eq. 13 (stochastic) or Eq. 12 (linear) at iteration k of T."""
+    t = k / max(params.iterations, 1)
+    w = params.w_max - (params.w_max - params.w_min) * t  # Eq. 12
+    if params.inertia == "stochastic":
+        w = params.w_max - (params.w_max - params.w_min) * t * np.exp(rng.uniform(-params.r_b, params.r_b))
+    return float(w)
+
+
+def obl_factor(params: PSOParams, shape: tuple[int, ...], rng: np.random.Generator) -> np.ndarray:
+    """The r of Eq. 16 (ones for the plain opposition of Eq. 14)."""
+    if params.obl == "plain":
+        return np.ones(shape)
+    if params.obl_r == "uniform":
+        return rng.uniform(0.0, 1.0, shape)
+    return np.clip(rng.normal(params.obl_r_mean, params.obl_r_std, shape), 0.0, 1.0)
+
+
+def minimise(
+    f: Objective,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    params: PSOParams,
+    rng: np.random.Generator,
+    init: np.ndarray | None = None,
+) -> PSOResult:
+    """Minimise `f` over the box [lb, ub] with the improved PSO.
+
+    `init` optionally gives the initial positions, (population, d); they are clipped to the box.
+    """
+    lb = np.asarray(lb, dtype=np.float64).ravel()
+    ub = np.asarray(ub, dtype=np.float64).ravel()
+    if lb.shape != ub.shape or np.any(~np.isfinite(lb)) or np.any(~np.isfinite(ub)) or np.any(ub < lb):
+        raise ValueError(f"bounds must be finite with lb <= ub, got lb={lb}, ub={ub}")
+    n, d = params.population, lb.size
+    span = ub - lb
+    v_max = params.v_max_frac * span
+
+    if init is None:
+        x = lb + rng.uniform(0.0, 1.0, (n, d)) * span
+    else:
+        x = np.clip(np.asarray(init, dtype=np.float64).reshape(n, d), lb, ub)
+    v = v_max * rng.uniform(0.0, 1.0, (n, d))  # Eq. 19-20
+    fx = np.asarray(f(x), dtype=np.float64)
+    evaluations = n
+    pbest, pbest_f = x.copy(), fx.copy()
+    g = int(np.argmin(pbest_f))
+    gbest, gbest_f = pbest[g].copy(), float(pbest_f[g])
+    history = np.empty(params.iterations + 1)
+    history[0] = gbest_f
+
+    for k in range(1, params.iterations + 1):
+        w = inertia_weight(params, k, rng)
+        r1 = rng.uniform(0.0, 1.0, (n, d))
+        r2 = rng.uniform(0.0, 1.0, (n, d))
+        v = w * v + params.c1 * r1 * (pbest - x) + params.c2 * r2 * (gbest - x)  # Eq. 24
+        np.clip(v, -v_max, v_max, out=v)
+        x = x + v  # Eq. 25
+        out = (x < lb) | (x > ub)
+        if out.any():
+            np.clip(x, lb, ub, out=x)
+            v[out] = 0.0
+        fx = np.asarray(f(x), dtype=np.float64)
+        evaluations += n
+        better = fx < pbest_f
+        pbest[better] = x[better]
+        pbest_f[better] = fx[better]
+
+        if params.obl != "none":
+            # Eq. 16 on every pbest and on gbest (last row), Eq. 26 keeps the better point.
+            cand = np.vstack([pbest, gbest[None]])
+            opp = np.clip(lb + ub - cand * obl_factor(params, cand.shape, rng), lb, ub)
+            f_opp = np.asarray(f(opp), dtype=np.float64)
+            evaluations += n + 1
+            better = f_opp[:n] < pbest_f
+            pbest[better] = opp[:n][better]
+            pbest_f[better] = f_opp[:n][better]
+            if f_opp[n] < gbest_f:
+                gbest, gbest_f = opp[n].copy(), float(f_opp[n])
+
+        g = int(np.argmin(pbest_f))
+        if pbest_f[g] < gbest_f:
+            gbest, gbest_f = pbest[g].copy(), float(pbest_f[g])
+        history[k] = gbest_f
+
+    return PSOResult(x=gbest, f=gbest_f, history=history, evaluations=evaluations)
