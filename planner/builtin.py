@@ -2,5 +2,11 @@
 
 from __future__ import annotations
 
+from planner.apso import APSO, APSOParams
+from planner.astar import AStar
+from planner.registry import register
 
-# Each planner module registers itself here, one line each, in the order the CLI lists them.
+# One line per planner, in the order the CLI lists them.
+register("astar", AStar)
+register("apso", APSO)
+register("apso_length", lambda: APSO(APSOParams(fitness="length"), name="apso_length"))

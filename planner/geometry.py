@@ -133,6 +133,10 @@ def _polylines_valid(blocked, s, c, tol, pts):
     return out
 
 
+# For other compiled (numba) callers: (blocked, s, c, tol, x0, y0, x1, y1) -> bool.
+segment_valid_compiled = _segment_valid
+
+
 class Collision:
     """The exact kernel bound to one grid and one clearance (arrays prepared once)."""
 
@@ -144,6 +148,11 @@ class Collision:
         self.tol_m = float(tol_m)
         self._blocked = np.ascontiguousarray(grid.blocked, dtype=np.bool_)
         self._s = float(grid.cell_size_m)
+
+    @property
+    def arrays(self) -> tuple[np.ndarray, float, float, float]:
+        """(blocked, s, c, tol): the arguments `segment_valid_compiled` takes first."""
+        return self._blocked, self._s, self.clearance_m, self.tol_m
 
     def segments_valid(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Validity of the segments a[k] -> b[k]; a, b are (m, 2) arrays in metres."""

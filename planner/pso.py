@@ -29,10 +29,12 @@ Choices the paper leaves open (DESIGN.md), each a field of `PSOParams`:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
+import numba
 import numpy as np
 
 Objective = Callable[[np.ndarray], np.ndarray]
@@ -89,10 +91,9 @@ class PSOResult:
 def inertia_weight(params: PSOParams, k: int, rng: np.random.Generator) -> float:
     """Eq. 13 (stochastic) or Eq. 12 (linear) at iteration k of T."""
     t = k / max(params.iterations, 1)
-    w = params.w_max - (params.w_max - params.w_min) * t  # Eq. 12
     if params.inertia == "stochastic":
-        w = params.w_max - (params.w_max - params.w_min) * t * np.exp(rng.uniform(-params.r_b, params.r_b))
-    return float(w)
+        t *= math.exp(params.r_b * (2.0 * rng.random() - 1.0))  # Eq. 13, r_b ~ U(-r_b, r_b)
+    return params.w_max - (params.w_max - params.w_min) * t  # Eq. 12 when r_b = 0
 
 
 def obl_factor(params: PSOParams, shape: tuple[int, ...], rng: np.random.Generator) -> np.ndarray:
@@ -100,8 +101,48 @@ def obl_factor(params: PSOParams, shape: tuple[int, ...], rng: np.random.Generat
     if params.obl == "plain":
         return np.ones(shape)
     if params.obl_r == "uniform":
-        return rng.uniform(0.0, 1.0, shape)
-    return np.clip(rng.normal(params.obl_r_mean, params.obl_r_std, shape), 0.0, 1.0)
+        return rng.random(shape)
+    r = rng.normal(params.obl_r_mean, params.obl_r_std, shape)
+    np.minimum(r, 1.0, out=r)
+    np.maximum(r, 0.0, out=r)
+    return r
+
+
+@numba.njit(cache=True)
+def _move(x, v, pbest, gbest, w, r12, c1, c2, lb, ub, v_max):
+    """Eq. 24-25 in place: velocity update clamped to +-v_max, position clipped to [lb, ub]."""
+    n, d = x.shape
+    for i in range(n):
+        for j in range(d):
+            vij = w * v[i, j] + c1 * r12[0, i, j] * (pbest[i, j] - x[i, j])
+            vij += c2 * r12[1, i, j] * (gbest[j] - x[i, j])
+            vij = min(max(vij, -v_max[j]), v_max[j])
+            xij = x[i, j] + vij
+            if xij < lb[j]:
+                xij, vij = lb[j], 0.0
+            elif xij > ub[j]:
+                xij, vij = ub[j], 0.0
+            x[i, j] = xij
+            v[i, j] = vij
+
+
+@numba.njit(cache=True)
+def _keep_better(x, fx, best, best_f):
+    """Rows of x that beat best_f replace best in place (pbest update; Eq. 26 for opposites)."""
+    for i in range(best.shape[0]):
+        if fx[i] < best_f[i]:
+            best_f[i] = fx[i]
+            best[i, :] = x[i, :]
+
+
+@numba.njit(cache=True)
+def _opposites(pbest, gbest, r, lb, ub, out):
+    """Eq. 16 for every pbest row and for gbest (last row of out), clipped to [lb, ub]."""
+    n, d = pbest.shape
+    for i in range(n + 1):
+        for j in range(d):
+            src = pbest[i, j] if i < n else gbest[j]
+            out[i, j] = min(max(lb[j] + ub[j] - src * r[i, j], lb[j]), ub[j])
 
 
 def minimise(
@@ -115,6 +156,7 @@ def minimise(
     """Minimise `f` over the box [lb, ub] with the improved PSO.
 
     `init` optionally gives the initial positions, (population, d); they are clipped to the box.
+    The swarm arithmetic runs in small compiled kernels; `f` is any vectorised Python callable.
     """
     lb = np.asarray(lb, dtype=np.float64).ravel()
     ub = np.asarray(ub, dtype=np.float64).ravel()
@@ -125,10 +167,10 @@ def minimise(
     v_max = params.v_max_frac * span
 
     if init is None:
-        x = lb + rng.uniform(0.0, 1.0, (n, d)) * span
+        x = lb + rng.random((n, d)) * span
     else:
         x = np.clip(np.asarray(init, dtype=np.float64).reshape(n, d), lb, ub)
-    v = v_max * rng.uniform(0.0, 1.0, (n, d))  # Eq. 19-20
+    v = v_max * rng.random((n, d))  # Eq. 19-20
     fx = np.asarray(f(x), dtype=np.float64)
     evaluations = n
     pbest, pbest_f = x.copy(), fx.copy()
@@ -137,35 +179,21 @@ def minimise(
     history = np.empty(params.iterations + 1)
     history[0] = gbest_f
 
+    use_obl = params.obl != "none"
+    opp = np.empty((n + 1, d))  # opposites of the pbest rows and of gbest (last row)
     for k in range(1, params.iterations + 1):
         w = inertia_weight(params, k, rng)
-        r1 = rng.uniform(0.0, 1.0, (n, d))
-        r2 = rng.uniform(0.0, 1.0, (n, d))
-        v = w * v + params.c1 * r1 * (pbest - x) + params.c2 * r2 * (gbest - x)  # Eq. 24
-        np.clip(v, -v_max, v_max, out=v)
-        x = x + v  # Eq. 25
-        out = (x < lb) | (x > ub)
-        if out.any():
-            np.clip(x, lb, ub, out=x)
-            v[out] = 0.0
+        _move(x, v, pbest, gbest, w, rng.random((2, n, d)), params.c1, params.c2, lb, ub, v_max)
         fx = np.asarray(f(x), dtype=np.float64)
         evaluations += n
-        better = fx < pbest_f
-        pbest[better] = x[better]
-        pbest_f[better] = fx[better]
-
-        if params.obl != "none":
-            # Eq. 16 on every pbest and on gbest (last row), Eq. 26 keeps the better point.
-            cand = np.vstack([pbest, gbest[None]])
-            opp = np.clip(lb + ub - cand * obl_factor(params, cand.shape, rng), lb, ub)
+        _keep_better(x, fx, pbest, pbest_f)
+        if use_obl:
+            _opposites(pbest, gbest, obl_factor(params, (n + 1, d), rng), lb, ub, opp)  # Eq. 16
             f_opp = np.asarray(f(opp), dtype=np.float64)
             evaluations += n + 1
-            better = f_opp[:n] < pbest_f
-            pbest[better] = opp[:n][better]
-            pbest_f[better] = f_opp[:n][better]
-            if f_opp[n] < gbest_f:
+            _keep_better(opp, f_opp, pbest, pbest_f)  # Eq. 26 on the pbests
+            if f_opp[n] < gbest_f:  # Eq. 26 on gbest
                 gbest, gbest_f = opp[n].copy(), float(f_opp[n])
-
         g = int(np.argmin(pbest_f))
         if pbest_f[g] < gbest_f:
             gbest, gbest_f = pbest[g].copy(), float(pbest_f[g])
