@@ -59,18 +59,25 @@ def _seed(text: str) -> int:
 def add_plan_arguments(parser: argparse.ArgumentParser) -> None:
     """The flags every planning subcommand takes (DESIGN.md's `apso plan` contract)."""
     parser.add_argument(
-        "--world", default="map1", metavar="NAME|FILE",
+        "--world",
+        default="map1",
+        metavar="NAME|FILE",
         help="a shipped world (see `apso worlds`) or a MovingAI .map / ROS .yaml file (default: map1)",
     )
     parser.add_argument(
-        "--algorithm", default="apso", metavar="NAME",
+        "--algorithm",
+        default="apso",
+        metavar="NAME",
         help=f"planner: {', '.join(algorithm_names())} (default: apso)",
     )
     parser.add_argument(
         "--seed", type=_seed, default=0, help="random seed; same seed, same path (default: 0)"
     )
     parser.add_argument(
-        "--clearance", type=_clearance, default=DEFAULT_CLEARANCE_M, metavar="M",
+        "--clearance",
+        type=_clearance,
+        default=DEFAULT_CLEARANCE_M,
+        metavar="M",
         help="robot radius + safety margin in metres; 0 = the paper's point robot "
         f"(default: {DEFAULT_CLEARANCE_M})",
     )
@@ -79,7 +86,10 @@ def add_plan_arguments(parser: argparse.ArgumentParser) -> None:
             f"--{flag}", type=_cell, metavar="i,j", help=f"{flag} cell, 1-indexed (default: the world's)"
         )
     parser.add_argument(
-        "--cell-size", type=float, default=None, metavar="M",
+        "--cell-size",
+        type=float,
+        default=None,
+        metavar="M",
         help="cell size in metres for a map file (a ROS map is resampled to it, conservatively)",
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")

@@ -1,0 +1,85 @@
+"""The exact kernel: hand-checked cases and agreement with the plain-numpy statement of the rule."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planner.geometry import Collision, segments_valid_reference
+from tests.conftest import grids
+from worlds.grid import Grid
+
+
+def one_block() -> Grid:
+    b = np.zeros((5, 5), dtype=bool)
+    b[2, 2] = True  # cell (3, 3): [2, 3] x [2, 3]
+    return Grid(b)
+
+
+@pytest.mark.parametrize(
+    ("c", "a", "b", "valid"),
+    [
+        (0.0, (0.5, 2.5), (4.5, 2.5), False),  # straight through the blocked cell
+        (0.0, (0.5, 2.0), (4.5, 2.0), True),  # along its bottom edge: touching
+        (0.0, (1.0, 4.0), (4.0, 1.0), False),  # the anti-diagonal crosses its interior
+        (0.0, (1.5, 4.5), (4.5, 1.5), True),  # x + y = 6 touches only the corner (3, 3)
+        (0.25, (0.5, 1.75), (4.5, 1.75), True),  # exactly c below the bottom edge
+        (0.25, (0.5, 1.76), (4.5, 1.76), False),  # 0.01 m too close
+        (0.25, (0.5, 1.75 + 5e-10), (4.5, 1.75 + 5e-10), True),  # within the 1e-9 m tolerance
+        (0.25, (0.2, 0.5), (0.2, 4.5), False),  # closer than c to the map border
+        (0.25, (0.25, 0.5), (0.25, 1.5), True),  # exactly c from the border
+        (0.0, (2.5, 2.5), (2.5, 2.5), False),  # a point inside the blocked cell
+        (0.0, (3.0, 2.5), (3.0, 2.5), True),  # a point on its edge
+        (0.5, (0.5, 0.5), (4.5, 0.5), True),  # grown square starts at y = 1.5; border exactly c away
+    ],
+)
+def test_hand_cases(c, a, b, valid):
+    grid = one_block()
+    assert Collision(grid, c).segment_valid(a, b) is valid
+    assert bool(segments_valid_reference(grid, c, np.array([a]), np.array([b]))[0]) is valid
+
+
+@settings(max_examples=60, deadline=None)
+@given(grid=grids(), c=st.sampled_from([0.0, 0.1, 0.25, 0.5, 0.7]), seed=st.integers(0, 2**32 - 1))
+def test_kernel_matches_reference(grid: Grid, c: float, seed: int):
+    rng = np.random.default_rng(seed)
+    w, h = grid.size_m
+    m = 300
+    a = rng.uniform(0, 1, (m, 2)) * [w, h]
+    b = rng.uniform(0, 1, (m, 2)) * [w, h]
+    # snap some endpoints to the half-cell lattice, where touching cases live
+    a[: m // 3] = np.round(a[: m // 3] * 2) / 2
+    b[: m // 3] = np.round(b[: m // 3] * 2) / 2
+    b[m // 3 : m // 2, 0] = a[m // 3 : m // 2, 0]  # vertical segments
+    b[m // 2 : 2 * m // 3, 1] = a[m // 2 : 2 * m // 3, 1]  # horizontal segments
+    fast = Collision(grid, c).segments_valid(a, b)
+    ref = segments_valid_reference(grid, c, a, b)
+    assert np.array_equal(fast, ref)
+
+
+def test_segment_direction_does_not_matter():
+    grid = one_block()
+    rng = np.random.default_rng(1)
+    a, b = rng.uniform(0, 5, (500, 2)), rng.uniform(0, 5, (500, 2))
+    col = Collision(grid, 0.25)
+    assert np.array_equal(col.segments_valid(a, b), col.segments_valid(b, a))
+
+
+def test_non_finite_and_bad_clearance():
+    col = Collision(one_block(), 0.0)
+    assert not col.segment_valid((np.nan, 1.0), (1.0, 1.0))
+    with pytest.raises(ValueError, match="clearance"):
+        Collision(one_block(), -0.1)
+    with pytest.raises(ValueError, match="clearance"):
+        Collision(one_block(), float("nan"))
+
+
+def test_polylines_and_paths():
+    col = Collision(one_block(), 0.0)
+    good = np.array([[0.5, 0.5], [0.5, 4.5], [4.5, 4.5]])
+    bad = np.array([[0.5, 0.5], [4.5, 4.5], [4.5, 0.5]])
+    assert col.path_valid(good) and not col.path_valid(bad)
+    assert col.first_invalid_segment(bad) == 0 and col.first_invalid_segment(good) is None
+    assert list(col.polylines_valid(np.stack([good, bad]))) == [True, False]
