@@ -127,12 +127,32 @@ def _move(x, v, pbest, gbest, w, r12, c1, c2, lb, ub, v_max):
 
 
 @numba.njit(cache=True)
-def _keep_better(x, fx, best, best_f):
-    """Rows of x that beat best_f replace best in place (pbest update; Eq. 26 for opposites)."""
-    for i in range(best.shape[0]):
+def _keep_better(x, fx, best, best_f, gbest, gbest_f):
+    """Rows of x that beat best_f replace best in place (pbest update; Eq. 26 for opposites).
+
+    With x of one row more than best, that last row is gbest's opposite (Eq. 26 on gbest).
+    Finally gbest (and gbest_f[0]) take the best pbest if it is better. Returns True when
+    gbest changed.
+    """
+    n = best.shape[0]
+    for i in range(n):
         if fx[i] < best_f[i]:
             best_f[i] = fx[i]
             best[i, :] = x[i, :]
+    changed = False
+    if x.shape[0] > n and fx[n] < gbest_f[0]:
+        gbest_f[0] = fx[n]
+        gbest[:] = x[n, :]
+        changed = True
+    g = 0
+    for i in range(1, n):
+        if best_f[i] < best_f[g]:
+            g = i
+    if best_f[g] < gbest_f[0]:
+        gbest_f[0] = best_f[g]
+        gbest[:] = best[g, :]
+        changed = True
+    return changed
 
 
 @numba.njit(cache=True)
@@ -175,28 +195,22 @@ def minimise(
     evaluations = n
     pbest, pbest_f = x.copy(), fx.copy()
     g = int(np.argmin(pbest_f))
-    gbest, gbest_f = pbest[g].copy(), float(pbest_f[g])
+    gbest, gbest_f = pbest[g].copy(), pbest_f[g : g + 1].copy()  # gbest_f: a 1-element array
     history = np.empty(params.iterations + 1)
-    history[0] = gbest_f
+    history[0] = gbest_f[0]
 
     use_obl = params.obl != "none"
     opp = np.empty((n + 1, d))  # opposites of the pbest rows and of gbest (last row)
     for k in range(1, params.iterations + 1):
         w = inertia_weight(params, k, rng)
         _move(x, v, pbest, gbest, w, rng.random((2, n, d)), params.c1, params.c2, lb, ub, v_max)
-        fx = np.asarray(f(x), dtype=np.float64)
+        _keep_better(x, np.asarray(f(x), dtype=np.float64), pbest, pbest_f, gbest, gbest_f)
         evaluations += n
-        _keep_better(x, fx, pbest, pbest_f)
         if use_obl:
             _opposites(pbest, gbest, obl_factor(params, (n + 1, d), rng), lb, ub, opp)  # Eq. 16
-            f_opp = np.asarray(f(opp), dtype=np.float64)
+            # Eq. 26 on every pbest and on gbest (the last row)
+            _keep_better(opp, np.asarray(f(opp), dtype=np.float64), pbest, pbest_f, gbest, gbest_f)
             evaluations += n + 1
-            _keep_better(opp, f_opp, pbest, pbest_f)  # Eq. 26 on the pbests
-            if f_opp[n] < gbest_f:  # Eq. 26 on gbest
-                gbest, gbest_f = opp[n].copy(), float(f_opp[n])
-        g = int(np.argmin(pbest_f))
-        if pbest_f[g] < gbest_f:
-            gbest, gbest_f = pbest[g].copy(), float(pbest_f[g])
-        history[k] = gbest_f
+        history[k] = gbest_f[0]
 
-    return PSOResult(x=gbest, f=gbest_f, history=history, evaluations=evaluations)
+    return PSOResult(x=gbest, f=float(gbest_f[0]), history=history, evaluations=evaluations)
