@@ -1,11 +1,17 @@
 #!/usr/bin/env bash
-# The README's test command: install the package with its test extra, lint, run the suite.
+# The README's test command: make .venv if needed, install the package with its test extras,
+# lint, and run the whole suite. Exits non-zero when anything fails or no test ran.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-python -m pip install --quiet -e ".[test]"
-ruff check .
+if [ ! -x .venv/bin/python ]; then
+  python3 -m venv .venv
+fi
+PY=.venv/bin/python
+"$PY" -m pip install --quiet --upgrade pip
+"$PY" -m pip install --quiet -e ".[test]"
+"$PY" -m ruff check .
 set +e
-python -m pytest -q
+"$PY" -m pytest -q
 status=$?
 set -e
 if [ "$status" -eq 5 ]; then
