@@ -17,12 +17,15 @@ from sim import cli_plan
 SUBCOMMANDS = [cli_plan]
 
 
-class CliError(Exception):
-    """A user error the CLI reports as one line."""
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line on stderr (the bad value named), exit code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="apso",
         description=(
             "Warehouse-robot execution stack: plan with APSO (A*-PSO hybrid) or a baseline, "
