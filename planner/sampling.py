@@ -36,7 +36,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from planner.errors import InvalidProblem, NoPathFound, PlannerTimedOut
+from planner.errors import InvalidProblem, PlannerTimedOut
 from planner.geometry import Collision
 from planner.problem import Path, Problem
 
