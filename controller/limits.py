@@ -59,9 +59,7 @@ class RobotLimits:
     def unbounded(cls, **speeds: float) -> RobotLimits:
         """Infinite accelerations and jerks: the robot Eq. 33 assumes."""
         inf = math.inf
-        return cls(
-            a_max_mps2=inf, j_max_mps3=inf, alpha_max_radps2=inf, jerk_ang_radps3=inf, **speeds
-        )
+        return cls(a_max_mps2=inf, j_max_mps3=inf, alpha_max_radps2=inf, jerk_ang_radps3=inf, **speeds)
 
     @classmethod
     def from_motion_model(cls, model: MotionModel, **limits: float) -> RobotLimits:

@@ -243,4 +243,3 @@ class Tracker:
             left, right = self.drive.wheel_speeds(v, omega)
             return Command(left, right, v, omega, self.index, abs(e_y), arrived, False)
         raise RuntimeError("tracker did not settle on a segment")  # pragma: no cover
-

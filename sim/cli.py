@@ -10,11 +10,11 @@ import argparse
 import json
 import sys
 
-from sim import cli_plan
+from sim import cli_plan, cli_run
 
 # Each subcommand module exposes `register(subparsers)`, which adds its parser and sets
 # `func(args) -> dict` (the JSON object) and `human(result) -> str` (the text report).
-SUBCOMMANDS = [cli_plan]
+SUBCOMMANDS = [cli_plan, cli_run]
 
 
 class CliError(Exception):

@@ -27,8 +27,16 @@ from sim.world import World, build_world
 from worlds.grid import Grid
 
 SAMPLE_FIELDS = (
-    "t_s", "x_m", "y_m", "theta_rad", "v_cmd_mps", "omega_cmd_radps",
-    "left_radps", "right_radps", "cross_track_m", "segment",
+    "t_s",
+    "x_m",
+    "y_m",
+    "theta_rad",
+    "v_cmd_mps",
+    "omega_cmd_radps",
+    "left_radps",
+    "right_radps",
+    "cross_track_m",
+    "segment",
 )
 
 
@@ -39,8 +47,15 @@ class ExecutionError(RuntimeError):
 class ExecutionTimeout(ExecutionError):
     """The run hit its time limit: robot stuck or goal never reached."""
 
-    def __init__(self, message: str, sim_time_s: float, pose: tuple[float, float, float],
-                 segment: int, node: int, kind: str) -> None:
+    def __init__(
+        self,
+        message: str,
+        sim_time_s: float,
+        pose: tuple[float, float, float],
+        segment: int,
+        node: int,
+        kind: str,
+    ) -> None:
         super().__init__(message)
         self.sim_time_s = sim_time_s
         self.pose = pose
@@ -113,8 +128,9 @@ def execute(grid: Grid, trajectory: Trajectory, config: ExecutionConfig | None =
 
 def _run(client: int, grid: Grid, trajectory: Trajectory, cfg: ExecutionConfig) -> Execution:
     t_build = time.perf_counter()
-    p.setPhysicsEngineParameter(fixedTimeStep=cfg.time_step_s, deterministicOverlappingPairs=1,
-                                physicsClientId=client)
+    p.setPhysicsEngineParameter(
+        fixedTimeStep=cfg.time_step_s, deterministicOverlappingPairs=1, physicsClientId=client
+    )
     world: World = build_world(client, grid)
     start = trajectory.segments[0].start_pose
     first_heading = trajectory.path.headings_rad[0]
@@ -143,8 +159,20 @@ def _run(client: int, grid: Grid, trajectory: Trajectory, cfg: ExecutionConfig) 
         cmd = tracker.step(t, pose)
         if cmd.arrived_node >= 0:
             arrivals[cmd.arrived_node] = t
-        rows.append((t, pose[0], pose[1], pose[2], cmd.v_mps, cmd.omega_radps,
-                     cmd.left_radps, cmd.right_radps, cmd.cross_track_m, cmd.segment))
+        rows.append(
+            (
+                t,
+                pose[0],
+                pose[1],
+                pose[2],
+                cmd.v_mps,
+                cmd.omega_radps,
+                cmd.left_radps,
+                cmd.right_radps,
+                cmd.cross_track_m,
+                cmd.segment,
+            )
+        )
         if cmd.done:
             break
         if t >= limit_s:
@@ -153,7 +181,11 @@ def _run(client: int, grid: Grid, trajectory: Trajectory, cfg: ExecutionConfig) 
                 f"robot did not finish within the {limit_s:.1f} s time limit: stopped at "
                 f"({pose[0]:.3f}, {pose[1]:.3f}) m, heading {math.degrees(pose[2]):.1f} deg, in segment "
                 f"{cmd.segment} ({seg.kind} at node {seg.node}), {collisions} contact(s) with obstacles",
-                t, pose, cmd.segment, seg.node, seg.kind,
+                t,
+                pose,
+                cmd.segment,
+                seg.node,
+                seg.kind,
             )
         robot.set_wheel_speeds(cmd.left_radps, cmd.right_radps)
         for _ in range(spt):

@@ -71,7 +71,11 @@ class Robot:
                 physicsClientId=client,
             )
         p.changeDynamics(
-            self.body, caster, lateralFriction=0.0, rollingFriction=0.0, spinningFriction=0.0,
+            self.body,
+            caster,
+            lateralFriction=0.0,
+            rollingFriction=0.0,
+            spinningFriction=0.0,
             physicsClientId=client,
         )
         # URDF origin -> centre of mass offset in the base frame, to undo it when reading the pose.

@@ -1,0 +1,109 @@
+"""The `execution` object of `apso run` (DESIGN.md's contract) and its text form.
+
+Three times are compared:
+
+    predicted_eq33_s        Eq. 33 without C(a): D / v_m + n t_p + I / v_i (infinite acceleration)
+    predicted_trajectory_s  the ruckig trajectory: Eq. 33 + the acceleration overhead of each
+                            drive (v/a + a/j while the limits are reached) and each turn
+    simulated_s             the PyBullet clock from t = 0 to the end of the final pause
+
+The contract's keys come first, in its order; the extra keys beside them hold the per-node
+predicted and simulated arrival times and the overhead split.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from controller.timing import Trajectory
+from sim.execute import Execution, ExecutionConfig
+
+
+def _finite_list(a: np.ndarray) -> list:
+    return [None if not math.isfinite(v) else float(v) for v in a]
+
+
+def overhead_split(trajectory: Trajectory) -> dict:
+    """Acceleration overhead of the drives and of the turns over Eq. 33 [s]."""
+    lim = trajectory.limits
+    drive = turn = 0.0
+    for seg in trajectory.segments:
+        if seg.kind == "drive":
+            drive += seg.duration_s - abs(seg.amount) / lim.v_m_mps
+        elif seg.kind == "rotate":
+            turn += seg.duration_s - abs(seg.amount) / lim.v_i_radps
+    return {"drives_s": drive, "turns_s": turn}
+
+
+def execution_report(
+    trajectory: Trajectory,
+    execution: Execution,
+    rrd: str | None,
+    config: ExecutionConfig,
+    recording_wall_s: float = 0.0,
+) -> dict:
+    m = trajectory.limits.motion_model()
+    path = trajectory.path
+    eq33 = m.motion_time_s(path.length_m, path.nodes, path.turn_rad)
+    lim = trajectory.limits
+    return {
+        "predicted_eq33_s": eq33,
+        "predicted_trajectory_s": trajectory.duration_s,
+        "simulated_s": execution.simulated_s,
+        "collisions": execution.collisions,
+        "max_cross_track_m": execution.max_cross_track_m,
+        "final_position_error_m": execution.final_position_error_m,
+        "real_time_factor": execution.real_time_factor,
+        "rrd": rrd,
+        "node_arrival_predicted_s": trajectory.node_arrival_s.tolist(),
+        "node_arrival_simulated_s": _finite_list(execution.node_arrival_s),
+        "acceleration_overhead_s": overhead_split(trajectory),
+        "contact_steps": execution.contact_steps,
+        "final_pose": list(execution.final_pose),
+        "physics_steps": execution.physics_steps,
+        "time_step_s": config.time_step_s,
+        "control_hz": 1.0 / config.control_dt_s,
+        "wall_time_s": execution.wall_time_s,
+        "build_time_s": execution.build_time_s,
+        "recording_wall_s": recording_wall_s,
+        "body_count": execution.body_count,
+        "shelf_boxes": execution.shelf_boxes,
+        "limits": {
+            "v_m_mps": lim.v_m_mps,
+            "a_max_mps2": lim.a_max_mps2,
+            "j_max_mps3": lim.j_max_mps3,
+            "v_i_radps": lim.v_i_radps,
+            "alpha_max_radps2": lim.alpha_max_radps2,
+            "jerk_ang_radps3": lim.jerk_ang_radps3,
+            "t_p_s": lim.t_p_s,
+        },
+    }
+
+
+def execution_text(e: dict) -> str:
+    eq33, traj, sim = e["predicted_eq33_s"], e["predicted_trajectory_s"], e["simulated_s"]
+    over = e["acceleration_overhead_s"]
+    lag = sim - traj
+    pct = 100.0 * lag / traj if traj > 0 else 0.0
+    lines = [
+        "  time                       [s]   vs Eq. 33",
+        f"  Eq. 33 (paper)        {eq33:9.3f}",
+        f"  ruckig trajectory     {traj:9.3f}   {traj - eq33:+8.3f}   acceleration overhead: drives "
+        f"{over['drives_s']:+.3f} s, turns {over['turns_s']:+.3f} s",
+        f"  simulated (PyBullet)  {sim:9.3f}   {sim - eq33:+8.3f}   tracking vs trajectory {lag:+.3f} s "
+        f"({pct:+.2f} %)",
+        f"  collisions {e['collisions']}, max cross-track {1000 * e['max_cross_track_m']:.1f} mm, final "
+        f"position error {1000 * e['final_position_error_m']:.1f} mm, real-time factor "
+        f"{e['real_time_factor']:.1f}x",
+        "  node  predicted [s]  simulated [s]   lag [s]",
+    ]
+    for k, (p, s) in enumerate(
+        zip(e["node_arrival_predicted_s"], e["node_arrival_simulated_s"], strict=True)
+    ):
+        s_txt = "      -" if s is None else f"{s:13.3f}"
+        lag_txt = "" if s is None else f"{s - p:+9.3f}"
+        lines.append(f"  {k + 1:4d}  {p:13.3f}  {s_txt}  {lag_txt}")
+    lines.append(f"  recording: {e['rrd'] or '(off)'}")
+    return "\n".join(lines)
