@@ -13,8 +13,8 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
 
+from sim.bullet import p
 from worlds.grid import Grid
 
 SHELF_HEIGHT_M = 2.0  # pallet-rack height [m]
