@@ -23,6 +23,7 @@ Choices the paper leaves open (DESIGN.md), fields of `APSOParams`:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Literal
@@ -105,8 +106,10 @@ class APSO:
             self.name = name
 
     def warm_up(self, problem: Problem) -> None:
+        """Load the compiled kernels and run every code path once, outside the timed call."""
         warm_up_kernels()
-        _window_fitness(*problem.collision.arrays, np.ones((1, 2)), np.zeros((4, 2)), np.ones(4))
+        tiny = dataclasses.replace(self.params, pso=PSOParams(population=2, iterations=2))
+        APSO(tiny).plan(problem, np.random.default_rng(0))
 
     def key_nodes(self, problem: Problem) -> np.ndarray:
         """A* path, then both redundant-node passes: the key nodes the PSO refines (metres)."""

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from planner.errors import (
     GoalBlocked,
@@ -16,6 +18,7 @@ from planner.errors import (
 )
 from planner.metrics import MotionModel, path_metrics
 from planner.problem import Path, Problem, turn_angles
+from tests.conftest import grids
 from worlds.grid import Grid
 
 
@@ -88,3 +91,25 @@ def test_motion_model_rejects_bad_numbers():
 def test_path_needs_two_nodes():
     with pytest.raises(ValueError, match="at least 2"):
         Path(np.array([[0.0, 0.0]]))
+
+
+@settings(max_examples=60, deadline=None)
+@given(grid=grids(), data=st.data())
+def test_typed_errors_on_random_grids(grid, data):
+    """A blocked start or goal, or a cell off the grid, raises the matching typed error."""
+    free, blocked = grid.free_cells(), grid.blocked_index + 1
+    if len(free) == 0 or len(blocked) == 0:
+        return
+    f = tuple(free[data.draw(st.integers(0, len(free) - 1))])
+    b = tuple(blocked[data.draw(st.integers(0, len(blocked) - 1))])
+    with pytest.raises(StartBlocked):
+        Problem.from_cells(grid, b, f, 0.0)
+    with pytest.raises(GoalBlocked):
+        Problem.from_cells(grid, f, b, 0.0)
+    off = data.draw(
+        st.sampled_from([(0, 1), (grid.width + 1, 1), (1, 0), (1, grid.height + 1), (-3, -3)])
+    )
+    with pytest.raises(StartOutOfBounds):
+        Problem.from_cells(grid, off, f, 0.0)
+    with pytest.raises(GoalOutOfBounds):
+        Problem.from_cells(grid, f, off, 0.0)
