@@ -8,7 +8,7 @@ if [ ! -x .venv/bin/python ]; then
 fi
 PY=.venv/bin/python
 "$PY" -m pip install --quiet --upgrade pip
-"$PY" -m pip install --quiet -e ".[test]"
+"$PY" -m pip install --quiet -e ".[test,cluster]"
 "$PY" -m ruff check .
 set +e
 "$PY" -m pytest -q
