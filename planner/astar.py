@@ -63,6 +63,14 @@ def _less(hf, hh, hc, i, j):
     return hc[i] < hc[j]
 
 
+@numba.njit(cache=True, inline="always")
+def _swap(hf, hh, hc, hv, i, j):
+    hf[i], hf[j] = hf[j], hf[i]
+    hh[i], hh[j] = hh[j], hh[i]
+    hc[i], hc[j] = hc[j], hc[i]
+    hv[i], hv[j] = hv[j], hv[i]
+
+
 @numba.njit(cache=True)
 def _search(ok, moves, cost, start, goal):
     """Cell indices (row * W + col) from start to goal, or an empty array when unreachable."""
@@ -99,10 +107,7 @@ def _search(ok, moves, cost, start, goal):
             if left + 1 < size and _less(hf, hh, hc, left + 1, left):
                 child = left + 1
             if _less(hf, hh, hc, child, i):
-                hf[i], hf[child] = hf[child], hf[i]
-                hh[i], hh[child] = hh[child], hh[i]
-                hc[i], hc[child] = hc[child], hc[i]
-                hv[i], hv[child] = hv[child], hv[i]
+                _swap(hf, hh, hc, hv, i, child)
                 i = child
             else:
                 break
@@ -133,10 +138,7 @@ def _search(ok, moves, cost, start, goal):
                 while j > 0:
                     p = (j - 1) // 2
                     if _less(hf, hh, hc, j, p):
-                        hf[j], hf[p] = hf[p], hf[j]
-                        hh[j], hh[p] = hh[p], hh[j]
-                        hc[j], hc[p] = hc[p], hc[j]
-                        hv[j], hv[p] = hv[p], hv[j]
+                        _swap(hf, hh, hc, hv, j, p)
                         j = p
                     else:
                         break

@@ -36,30 +36,24 @@ TOUCH_TOL_M = 1e-9  # touching a grown obstacle is allowed up to this penetratio
 
 
 @numba.njit(cache=True, inline="always")
+def _clip_axis(p0, dp, lo, hi, t0, t1):
+    """Liang-Barsky on one axis: narrow [t0, t1] to where p0 + t dp lies in (lo, hi)."""
+    if dp == 0.0:
+        if lo < p0 < hi:
+            return t0, t1
+        return 1.0, 0.0  # empty
+    ta = (lo - p0) / dp
+    tb = (hi - p0) / dp
+    if ta > tb:
+        ta, tb = tb, ta
+    return max(t0, ta), min(t1, tb)
+
+
+@numba.njit(cache=True, inline="always")
 def _hits_open_box(x0, y0, dx, dy, xlo, xhi, ylo, yhi):
     """True when segment (x0, y0) + t (dx, dy), t in [0, 1], meets the open box's interior."""
-    t0 = 0.0
-    t1 = 1.0
-    if dx == 0.0:
-        if not (xlo < x0 < xhi):
-            return False
-    else:
-        ta = (xlo - x0) / dx
-        tb = (xhi - x0) / dx
-        if ta > tb:
-            ta, tb = tb, ta
-        t0 = max(t0, ta)
-        t1 = min(t1, tb)
-    if dy == 0.0:
-        if not (ylo < y0 < yhi):
-            return False
-    else:
-        ta = (ylo - y0) / dy
-        tb = (yhi - y0) / dy
-        if ta > tb:
-            ta, tb = tb, ta
-        t0 = max(t0, ta)
-        t1 = min(t1, tb)
+    t0, t1 = _clip_axis(x0, dx, xlo, xhi, 0.0, 1.0)
+    t0, t1 = _clip_axis(y0, dy, ylo, yhi, t0, t1)
     return t0 < t1
 
 
