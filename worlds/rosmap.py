@@ -38,26 +38,27 @@ _SNAP = 1e-9  # tolerance, in pixels, when a cell edge falls on a pixel edge
 # --------------------------------------------------------------------------- PGM
 
 
-def _pgm_tokens(data: bytes, path: Path, count: int) -> tuple[list[bytes], int]:
-    """The first `count` header tokens (skipping # comments) and the byte offset just after them."""
-    tokens: list[bytes] = []
-    k, n = 0, len(data)
+def _pgm_tokens(data: bytes, path: Path, count: int) -> tuple[list[tuple[bytes, int]], int]:
+    """The first `count` header tokens with their line numbers (skipping # comments), and the
+    byte offset just after the last one."""
+    tokens: list[tuple[bytes, int]] = []
+    k, n, line = 0, len(data), 1
     while len(tokens) < count:
         while k < n and data[k : k + 1].isspace():
+            line += data[k : k + 1] == b"\n"
             k += 1
         if k < n and data[k : k + 1] == b"#":
             while k < n and data[k : k + 1] not in (b"\n", b"\r"):
                 k += 1
             continue
         if k >= n:
-            line = data[:k].count(b"\n") + 1
             raise MapFormatError(
                 f"{path}:{line}: truncated PGM header, expected magic, width, height, maxval"
             )
         start = k
         while k < n and not data[k : k + 1].isspace() and data[k : k + 1] != b"#":
             k += 1
-        tokens.append(data[start:k])
+        tokens.append((data[start:k], line))
     return tokens, k
 
 
@@ -71,18 +72,20 @@ def read_pgm(path: str | Path) -> tuple[np.ndarray, int]:
         data = path.read_bytes()
     except FileNotFoundError:
         raise MapFormatError(f"{path}: no such image file") from None
-    tokens, k = _pgm_tokens(data, path, 4)
-    magic = tokens[0].decode("ascii", "replace")
+    magic = data[:2].decode("ascii", "replace")
     if magic not in ("P5", "P2"):
         raise MapFormatError(f"{path}:1: not a greyscale PGM, magic number {magic!r} (want P5 or P2)")
-    try:
-        width, height, maxval = (int(t) for t in tokens[1:])
-    except ValueError:
-        line = data[:k].count(b"\n") + 1
-        raise MapFormatError(f"{path}:{line}: bad PGM header, width/height/maxval {tokens[1:]!r}") from None
-    line = data[:k].count(b"\n") + 1
+    tokens, k = _pgm_tokens(data, path, 4)
+    values = []
+    for name, (tok, line) in zip(("width", "height", "maxval"), tokens[1:], strict=True):
+        try:
+            values.append(int(tok))
+        except ValueError:
+            raise MapFormatError(f"{path}:{line}: bad PGM header, {name} {tok!r} is not an integer") from None
+    width, height, maxval = values
     if width < 1 or height < 1:
-        raise MapFormatError(f"{path}:{line}: bad PGM header, image size {width} x {height}")
+        raise MapFormatError(f"{path}:{tokens[2][1]}: bad PGM header, image size {width} x {height}")
+    line = tokens[3][1]
     if not 1 <= maxval <= 255:
         raise MapFormatError(f"{path}:{line}: PGM maxval {maxval} not supported (1..255 only)")
     if magic == "P5":
