@@ -36,30 +36,24 @@ TOUCH_TOL_M = 1e-9  # touching a grown obstacle is allowed up to this penetratio
 
 
 @numba.njit(cache=True, inline="always")
+def _clip_axis(p0, dp, lo, hi, t0, t1):
+    """Liang-Barsky on one axis: narrow [t0, t1] to where p0 + t dp lies in (lo, hi)."""
+    if dp == 0.0:
+        if lo < p0 < hi:
+            return t0, t1
+        return 1.0, 0.0  # empty
+    ta = (lo - p0) / dp
+    tb = (hi - p0) / dp
+    if ta > tb:
+        ta, tb = tb, ta
+    return max(t0, ta), min(t1, tb)
+
+
+@numba.njit(cache=True, inline="always")
 def _hits_open_box(x0, y0, dx, dy, xlo, xhi, ylo, yhi):
     """True when segment (x0, y0) + t (dx, dy), t in [0, 1], meets the open box's interior."""
-    t0 = 0.0
-    t1 = 1.0
-    if dx == 0.0:
-        if not (xlo < x0 < xhi):
-            return False
-    else:
-        ta = (xlo - x0) / dx
-        tb = (xhi - x0) / dx
-        if ta > tb:
-            ta, tb = tb, ta
-        t0 = max(t0, ta)
-        t1 = min(t1, tb)
-    if dy == 0.0:
-        if not (ylo < y0 < yhi):
-            return False
-    else:
-        ta = (ylo - y0) / dy
-        tb = (yhi - y0) / dy
-        if ta > tb:
-            ta, tb = tb, ta
-        t0 = max(t0, ta)
-        t1 = min(t1, tb)
+    t0, t1 = _clip_axis(x0, dx, xlo, xhi, 0.0, 1.0)
+    t0, t1 = _clip_axis(y0, dy, ylo, yhi, t0, t1)
     return t0 < t1
 
 
@@ -133,6 +127,10 @@ def _polylines_valid(blocked, s, c, tol, pts):
     return out
 
 
+# For other compiled (numba) callers: (blocked, s, c, tol, x0, y0, x1, y1) -> bool.
+segment_valid_compiled = _segment_valid
+
+
 class Collision:
     """The exact kernel bound to one grid and one clearance (arrays prepared once)."""
 
@@ -144,6 +142,11 @@ class Collision:
         self.tol_m = float(tol_m)
         self._blocked = np.ascontiguousarray(grid.blocked, dtype=np.bool_)
         self._s = float(grid.cell_size_m)
+
+    @property
+    def arrays(self) -> tuple[np.ndarray, float, float, float]:
+        """(blocked, s, c, tol): the arguments `segment_valid_compiled` takes first."""
+        return self._blocked, self._s, self.clearance_m, self.tol_m
 
     def segments_valid(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Validity of the segments a[k] -> b[k]; a, b are (m, 2) arrays in metres."""

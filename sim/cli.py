@@ -10,19 +10,22 @@ import argparse
 import json
 import sys
 
-from sim import cli_plan
+from sim import cli_experiment, cli_plan, cli_run
 
 # Each subcommand module exposes `register(subparsers)`, which adds its parser and sets
 # `func(args) -> dict` (the JSON object) and `human(result) -> str` (the text report).
-SUBCOMMANDS = [cli_plan]
+SUBCOMMANDS = [cli_plan, cli_run, cli_experiment]
 
 
-class CliError(Exception):
-    """A user error the CLI reports as one line."""
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line on stderr (the bad value named), exit code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="apso",
         description=(
             "Warehouse-robot execution stack: plan with APSO (A*-PSO hybrid) or a baseline, "
