@@ -174,7 +174,17 @@ def _run_pso(name: str, counter: _Counter, lb, ub, iterations: int, rng: np.rand
     minimise(counter.batch, lb, ub, params, rng)
 
 
+def _require(module: str) -> None:
+    import importlib.util
+
+    if importlib.util.find_spec(module) is None:
+        raise ModuleNotFoundError(
+            f"the comparison optimisers need {module}: pip install 'apso-warehouse[study]' (or -e '.[study]')"
+        )
+
+
 def _run_mealpy(name: str, counter: _Counter, lb, ub, epochs: int, rng: np.random.Generator) -> None:
+    _require("mealpy")
     from mealpy import BBO, DE, GWO, SCA, SSO, FloatVar
 
     models = {
@@ -198,6 +208,7 @@ def _run_mealpy(name: str, counter: _Counter, lb, ub, epochs: int, rng: np.rando
 
 
 def _run_niapy_gsa(counter: _Counter, lb, ub, budget: int, rng: np.random.Generator) -> None:
+    _require("niapy")
     from niapy.algorithms.basic import GravitationalSearchAlgorithm
     from niapy.problems import Problem
     from niapy.task import Task

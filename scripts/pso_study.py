@@ -281,7 +281,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         ALGORITHMS if args.algorithms is None else tuple(s.strip() for s in args.algorithms.split(","))
     )
     for f in args.functions:
-        tf.get(f)  # raises on unknown names
+        try:
+            tf.get(f)
+        except ValueError as exc:
+            p.error(str(exc))
     for a in args.algorithms:
         if a not in ALGORITHMS:
             p.error(f"unknown algorithm {a!r}; known: {', '.join(ALGORITHMS)}")
