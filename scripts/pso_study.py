@@ -44,15 +44,26 @@ import numpy as np
 from scipy import stats
 
 from planner import testfunctions as tf
-from planner.reference_optimisers import ALGORITHMS, POPULATION, iterations_for, run
+from planner.reference_optimisers import (
+    ALGORITHMS,
+    POPULATION,
+    evaluations_per_iteration,
+    iterations_for,
+    run,
+)
 
 VARIANTS = ("unshifted", "shifted")
-DEFAULT_BUDGET = 3000  # evaluations per run, chosen so both variants finish in <= 15 min on 2 cores
+DEFAULT_BUDGET = 2500  # evaluations per run, chosen so both variants finish in <= 15 min on 2 cores
 SHIFT_MARGIN = 0.1  # shifted optimum drawn from the box shrunk by 10 % of its span on each side
 ALPHA = 0.05
 QUICK = {"runs": 2, "budget": 200, "functions": ("f1", "f12")}
 REPRO_FUNCTIONS = ("f1", "f2", "f3", "f4", "f8", "f9", "f10")  # where the paper reports OBLPSO beating PSO
 CURVE_FLOOR = 1e-18  # f - f_min below this (including exact 0) is drawn at the floor
+# Supplement: OBLPSO given as many iterations as basic PSO (so about twice the evaluations).
+EQUAL_ITERATIONS = "OBLPSO-eqiter"
+RUN_LABELS = (*ALGORITHMS, EQUAL_ITERATIONS)
+SHIFT_FACTOR = 10.0  # "hurt by the shift": shifted mean error > 10x the unshifted one
+ERROR_FLOOR = 1e-12  # added to both errors before taking that ratio, so exact zeros compare
 
 
 @dataclass(frozen=True)
@@ -81,13 +92,19 @@ def shift_for(name: str, seed: int) -> tuple[float, ...]:
     return tuple(float(s) for s in tf.random_shift(tf.get(name), rng, SHIFT_MARGIN))
 
 
+def equal_iterations_budget(budget: int) -> int:
+    """Evaluations OBLPSO needs to run as many iterations as basic PSO gets from `budget`."""
+    return POPULATION + iterations_for("PSO", budget) * evaluations_per_iteration("OBLPSO")
+
+
 def one_run(task: Task) -> dict:
     """Worker: one seeded run; returns plain data (picklable)."""
     fn = function_for(task.function, task.shift)
-    key = (VARIANTS.index(task.variant), _index(task.function), ALGORITHMS.index(task.algorithm), task.run)
+    key = (VARIANTS.index(task.variant), _index(task.function), RUN_LABELS.index(task.algorithm), task.run)
     rng = np.random.default_rng(np.random.SeedSequence(task.seed, spawn_key=key))
+    algorithm = "OBLPSO" if task.algorithm == EQUAL_ITERATIONS else task.algorithm
     t0 = time.perf_counter()
-    result = run(task.algorithm, fn, fn.lb, fn.ub, task.budget, rng)
+    result = run(algorithm, fn, fn.lb, fn.ub, task.budget, rng)
     return {
         "variant": task.variant,
         "function": task.function,
@@ -299,7 +316,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def cost_order(task: Task) -> tuple:
     """Slowest first, so the pool finishes evenly: library per-evaluation cost grows with dim."""
-    slow = {"GSA": 0, "SCA": 1, "BBO": 2, "GWO": 3, "DE": 4, "SSA": 5, "PSO": 6, "OBLPSO": 7}
+    slow = {
+        "GSA": 0,
+        "SCA": 1,
+        "BBO": 2,
+        "GWO": 3,
+        "DE": 4,
+        "SSA": 5,
+        "PSO": 6,
+        "OBLPSO": 7,
+        EQUAL_ITERATIONS: 8,
+    }
     return (-tf.get(task.function).dim, slow[task.algorithm])
 
 
@@ -317,6 +344,15 @@ def main(argv: list[str] | None = None) -> int:
         for a in args.algorithms
         for r in range(args.runs)
     ]
+    with_supplement = {"OBLPSO", "PSO"} <= set(args.algorithms)
+    if with_supplement:
+        eq_budget = equal_iterations_budget(args.budget)
+        tasks += [
+            Task(v, f, EQUAL_ITERATIONS, r, args.seed, eq_budget, None if v == "unshifted" else shifts[f])
+            for v in VARIANTS
+            for f in args.functions
+            for r in range(args.runs)
+        ]
     tasks.sort(key=cost_order)
     load_before = os.getloadavg()
     t0 = time.perf_counter()
@@ -333,7 +369,7 @@ def main(argv: list[str] | None = None) -> int:
 
     key = {"unshifted": 0, "shifted": 1}
     results.sort(
-        key=lambda r: (key[r["variant"]], _index(r["function"]), ALGORITHMS.index(r["algorithm"]), r["run"])
+        key=lambda r: (key[r["variant"]], _index(r["function"]), RUN_LABELS.index(r["algorithm"]), r["run"])
     )
     values = {
         v: {
@@ -351,6 +387,16 @@ def main(argv: list[str] | None = None) -> int:
         }
         for v in VARIANTS
     }
+    if with_supplement:
+        for v in VARIANTS:
+            for f in args.functions:
+                values[v][f][EQUAL_ITERATIONS] = np.array(
+                    [
+                        r["best_f"]
+                        for r in results
+                        if (r["variant"], r["function"], r["algorithm"]) == (v, f, EQUAL_ITERATIONS)
+                    ]
+                )
     t3 = {v: table3(values[v], args.functions, args.algorithms) for v in VARIANTS}
     has_obl = "OBLPSO" in args.algorithms and len(args.algorithms) > 1
     t4 = {v: table4(values[v], args.functions, args.algorithms) for v in VARIANTS} if has_obl else None
@@ -382,7 +428,15 @@ def main(argv: list[str] | None = None) -> int:
             for r in results
         ],
     )
-    emit("pso_study_table3.csv", [{"variant": v, **row} for v in VARIANTS for row in t3[v]])
+    extra = (EQUAL_ITERATIONS,) if with_supplement else ()
+    emit(
+        "pso_study_table3.csv",
+        [
+            {"variant": v, **row}
+            for v in VARIANTS
+            for row in table3(values[v], args.functions, (*args.algorithms, *extra))
+        ],
+    )
     if t4:
         emit("pso_study_table4.csv", [{"variant": v, **row} for v in VARIANTS for row in t4[v]])
     emit(
@@ -592,7 +646,54 @@ def report(args, argv, t3, t4, t5, values, repro, wall_s, cpu_s, load_before, lo
 
     L.append("## What the shift shows\n")
     L.append(centre_bias_text(values, funcs, algos, t5))
+    L.append(
+        f"Shift sensitivity per algorithm: error = mean - f_min; ratio = (shifted error + {ERROR_FLOOR:g}) / "
+        f"(unshifted error + {ERROR_FLOOR:g}); 'hurt' counts functions with ratio > {SHIFT_FACTOR:g}, "
+        f"'helped' those with ratio < 1/{SHIFT_FACTOR:g}.\n"
+    )
+    rows = [
+        [
+            r["algorithm"],
+            str(r["hurt"]),
+            str(r["helped"]),
+            fmt(r["median_ratio"]),
+            ", ".join(r["hurt_on"]) or "-",
+        ]
+        for r in shift_sensitivity(values, funcs, algos)
+    ]
+    L.append(md_table(["algorithm", "hurt", "helped", "median ratio", "hurt on"], rows))
     L.append("")
+    if EQUAL_ITERATIONS in values["unshifted"][funcs[0]]:
+        its = iterations_for("PSO", args.budget)
+        L.append(f"## Supplement: OBLPSO with as many iterations as PSO ({its})\n")
+        L.append(
+            f"Same seeds scheme, {equal_iterations_budget(args.budget)} evaluations for OBLPSO (about twice "
+            f"PSO's {args.budget}); this separates what opposition does per iteration from what it costs. "
+            "p: rank-sum test of this OBLPSO against PSO.\n"
+        )
+        rows = []
+        for f in funcs:
+            cells = [f]
+            for v in VARIANTS:
+                eq, pso, ours = (values[v][f][k] for k in (EQUAL_ITERATIONS, "PSO", "OBLPSO"))
+                p = float(stats.ranksums(eq, pso).pvalue) if np.ptp(np.r_[eq, pso]) > 0 else 1.0
+                cells += [fmt(pso.mean()), fmt(ours.mean()), fmt(eq.mean()), fmt(p)]
+            rows.append(cells)
+        L.append(
+            md_table(
+                ["f", "PSO", "OBLPSO (equal evals)", "OBLPSO (equal iters)", "p",
+                 "PSO shifted", "OBLPSO shifted (equal evals)", "OBLPSO shifted (equal iters)", "p shifted"],
+                rows,
+            )
+        )  # fmt: skip
+        wins = {
+            v: sum(values[v][f][EQUAL_ITERATIONS].mean() < values[v][f]["PSO"].mean() for f in funcs)
+            for v in VARIANTS
+        }
+        L.append(
+            f"\nWith equal iterations OBLPSO's mean is below PSO's on {wins['unshifted']} of {len(funcs)} "
+            f"functions unshifted and {wins['shifted']} of {len(funcs)} shifted.\n"
+        )
 
     for v in VARIANTS:
         L.append(f"## Table 3 ({v}): mean, best, std over {args.runs} runs\n")
@@ -614,6 +715,28 @@ def report(args, argv, t3, t4, t5, values, repro, wall_s, cpu_s, load_before, lo
             L.append("")
         L.append(f"## Fig. 7 ({v})\n\n![convergence, {v}](pso_study_fig7_{v}.png)\n")
     return "\n".join(L) + "\n"
+
+
+def shift_sensitivity(values, funcs, algos) -> list[dict]:
+    """Per algorithm: on how many functions the shift multiplies the mean error by > SHIFT_FACTOR."""
+    rows = []
+    for a in algos:
+        ratios = {}
+        for f in funcs:
+            f_min = tf.get(f).f_min
+            err_u = max(values["unshifted"][f][a].mean() - f_min, 0.0)
+            err_s = max(values["shifted"][f][a].mean() - f_min, 0.0)
+            ratios[f] = (err_s + ERROR_FLOOR) / (err_u + ERROR_FLOOR)
+        rows.append(
+            {
+                "algorithm": a,
+                "hurt": sum(r > SHIFT_FACTOR for r in ratios.values()),
+                "helped": sum(r < 1 / SHIFT_FACTOR for r in ratios.values()),
+                "median_ratio": float(np.median(list(ratios.values()))),
+                "hurt_on": [f for f, r in ratios.items() if r > SHIFT_FACTOR],
+            }
+        )
+    return rows
 
 
 def centre_bias_text(values, funcs, algos, t5) -> str:

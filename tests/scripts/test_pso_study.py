@@ -58,9 +58,14 @@ def test_quick_run_writes_its_files_and_a_subset_reproduces_them(tmp_path):
         assert (out / f"pso_study_fig7_{v}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
     values = final_values(out / "pso_study_runs.csv")
-    assert len(values) == 2 * 2 * 8 * 2  # variants x functions x algorithms x runs
+    assert len(values) == 2 * 2 * (8 + 1) * 2  # variants x functions x (algorithms + supplement) x runs
     with (out / "pso_study_runs.csv").open() as fh:
-        assert {int(r["evaluations"]) for r in csv.DictReader(fh) if r["algorithm"] != "OBLPSO"} == {200}
+        rows = list(csv.DictReader(fh))
+    assert {int(r["evaluations"]) for r in rows if not r["algorithm"].startswith("OBLPSO")} == {200}
+    # the equal-iterations supplement runs OBLPSO for PSO's 3 iterations: 50 + 3 * 101 evaluations
+    assert {(r["iterations"], r["evaluations"]) for r in rows if r["algorithm"] == "OBLPSO-eqiter"} == {
+        ("3", "353")
+    }
     with (out / "pso_study_table4.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 2 * 2 * 7 and {r["sign"] for r in rows} <= {"+", "-", "="}
@@ -79,6 +84,8 @@ def test_quick_run_writes_its_files_and_a_subset_reproduces_them(tmp_path):
         "Wilcoxon",
         "f1 shifted",
         "mealpy 3.0",
+        "Shift sensitivity",
+        "as many iterations as PSO",
     ):
         assert text in report
     # the shifted variant really is shifted: values differ from the unshifted ones
@@ -91,7 +98,7 @@ def test_quick_run_writes_its_files_and_a_subset_reproduces_them(tmp_path):
     )
     assert done.returncode == 0, done.stderr
     again = final_values(sub / "pso_study_runs.csv")
-    assert len(again) == 2 * 2 * 3 * 2
+    assert len(again) == 2 * 2 * (3 + 1) * 2
     assert all(again[k] == values[k] for k in again)
 
 
