@@ -17,6 +17,8 @@ Table 2's bounds are kept as printed, including Branin's [-5, 5]^2 (the usual bo
 `shifted(fn, shift)` evaluates fn(x - shift): the same landscape with its optimum moved by
 `shift`, the bounds unchanged. `random_shift` draws a shift that puts the optimum at a uniform
 random point of the box shrunk by a margin on every side, so the moved optimum stays inside.
+`translated(fn, t)` moves the box together with the function: the same problem in other
+coordinates.
 """
 
 from __future__ import annotations
@@ -217,6 +219,19 @@ def shifted(fn: TestFunction, shift: np.ndarray) -> TestFunction:
         raise ValueError(f"shift {shift!r} moves the minimiser of {fn.name} out of its bounds: {moved!r}")
     offset = shift if fn.offset is None else fn.offset + shift
     return replace(fn, minimiser=moved, offset=offset)
+
+
+def translated(fn: TestFunction, t: np.ndarray) -> TestFunction:
+    """The same problem in coordinates moved by t: fn(y - t) over [lb + t, ub + t].
+
+    Every translation-invariant optimiser behaves identically on it; Eq. 16's opposition
+    lb + ub - r x does not, because it depends on where the origin is.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    if t.shape != (fn.dim,) or not np.all(np.isfinite(t)):
+        raise ValueError(f"translation for {fn.name} must be {fn.dim} finite numbers, got {t!r}")
+    offset = t if fn.offset is None else fn.offset + t
+    return replace(fn, lb=fn.lb + t, ub=fn.ub + t, minimiser=fn.minimiser + t, offset=offset)
 
 
 def random_shift(fn: TestFunction, rng: np.random.Generator, margin: float = 0.1) -> np.ndarray:

@@ -15,10 +15,16 @@ box instead of (mostly) its centre, and writes side by side:
     shifts    where each shifted optimum was put               pso_study_shifts.csv
     report    all of the above with machine and versions       pso_study.md
 
+Two supplements, when OBLPSO and PSO are both run: OBLPSO given as many iterations as PSO
+(about twice the evaluations), and OBLPSO and PSO on Table 2's functions in moved coordinates
+(box and function translated together, [lb, ub] -> [span, 2 span]), which changes nothing for a
+translation-invariant optimiser but moves the point Eq. 16's opposition pulls toward.
+
 Seeds: run r of algorithm a on function f in variant v draws from
-SeedSequence(--seed, spawn_key=(v, f, a, r)); the shift of function f from
-SeedSequence(--seed, spawn_key=(2, f)). So `--seed` reproduces the study, and a subset
-(`--functions`, `--algorithms`) reproduces the same numbers as the full study.
+SeedSequence(--seed, spawn_key=(v, f, a, r)) (the translated supplement reuses the unshifted
+variant's keys); the shift of function f from SeedSequence(--seed, spawn_key=(2, f)). So `--seed`
+reproduces the study, and a subset (`--functions`, `--algorithms`) reproduces the same numbers
+as the full study.
 
 Prints one JSON object (files written, budget, wall time) on stdout; progress goes to stderr.
 """
@@ -62,6 +68,10 @@ CURVE_FLOOR = 1e-18  # f - f_min below this (including exact 0) is drawn at the 
 # Supplement: OBLPSO given as many iterations as basic PSO (so about twice the evaluations).
 EQUAL_ITERATIONS = "OBLPSO-eqiter"
 RUN_LABELS = (*ALGORITHMS, EQUAL_ITERATIONS)
+# Supplement: OBLPSO and PSO on Table 2's functions in moved coordinates (box at [span, 2 span]),
+# with the unshifted runs' seeds, so any difference is Eq. 16's dependence on the origin.
+TRANSLATED = "translated"
+SEED_VARIANT = {"unshifted": 0, "shifted": 1, TRANSLATED: 0}
 SHIFT_FACTOR = 10.0  # "hurt by the shift": shifted mean error > 10x the unshifted one
 ERROR_FLOOR = 1e-12  # added to both errors before taking that ratio, so exact zeros compare
 
@@ -75,15 +85,28 @@ class Task:
     seed: int
     budget: int
     shift: tuple[float, ...] | None
+    translation: tuple[float, ...] | None = None
 
 
 def _index(name: str) -> int:
     return int(name[1:])
 
 
-def function_for(name: str, shift: tuple[float, ...] | None) -> tf.TestFunction:
+def function_for(
+    name: str, shift: tuple[float, ...] | None, translation: tuple[float, ...] | None = None
+) -> tf.TestFunction:
     fn = tf.get(name)
-    return fn if shift is None else tf.shifted(fn, np.array(shift))
+    if shift is not None:
+        fn = tf.shifted(fn, np.array(shift))
+    if translation is not None:
+        fn = tf.translated(fn, np.array(translation))
+    return fn
+
+
+def translation_for(name: str) -> tuple[float, ...]:
+    """The supplement's coordinate change: Table 2's box [lb, ub] moved to [span, 2 span]."""
+    fn = tf.get(name)
+    return tuple(float(t) for t in fn.ub - 2 * fn.lb)
 
 
 def shift_for(name: str, seed: int) -> tuple[float, ...]:
@@ -99,8 +122,8 @@ def equal_iterations_budget(budget: int) -> int:
 
 def one_run(task: Task) -> dict:
     """Worker: one seeded run; returns plain data (picklable)."""
-    fn = function_for(task.function, task.shift)
-    key = (VARIANTS.index(task.variant), _index(task.function), RUN_LABELS.index(task.algorithm), task.run)
+    fn = function_for(task.function, task.shift, task.translation)
+    key = (SEED_VARIANT[task.variant], _index(task.function), RUN_LABELS.index(task.algorithm), task.run)
     rng = np.random.default_rng(np.random.SeedSequence(task.seed, spawn_key=key))
     algorithm = "OBLPSO" if task.algorithm == EQUAL_ITERATIONS else task.algorithm
     t0 = time.perf_counter()
@@ -353,6 +376,12 @@ def main(argv: list[str] | None = None) -> int:
             for f in args.functions
             for r in range(args.runs)
         ]
+        tasks += [
+            Task(TRANSLATED, f, a, r, args.seed, args.budget, None, translation_for(f))
+            for f in args.functions
+            for a in ("OBLPSO", "PSO")
+            for r in range(args.runs)
+        ]
     tasks.sort(key=cost_order)
     load_before = os.getloadavg()
     t0 = time.perf_counter()
@@ -367,7 +396,7 @@ def main(argv: list[str] | None = None) -> int:
     wall_s = time.perf_counter() - t0
     load_after = os.getloadavg()
 
-    key = {"unshifted": 0, "shifted": 1}
+    key = {"unshifted": 0, "shifted": 1, TRANSLATED: 2}
     results.sort(
         key=lambda r: (key[r["variant"]], _index(r["function"]), RUN_LABELS.index(r["algorithm"]), r["run"])
     )
@@ -397,6 +426,19 @@ def main(argv: list[str] | None = None) -> int:
                         if (r["variant"], r["function"], r["algorithm"]) == (v, f, EQUAL_ITERATIONS)
                     ]
                 )
+        values[TRANSLATED] = {
+            f: {
+                a: np.array(
+                    [
+                        r["best_f"]
+                        for r in results
+                        if (r["variant"], r["function"], r["algorithm"]) == (TRANSLATED, f, a)
+                    ]
+                )
+                for a in ("OBLPSO", "PSO")
+            }
+            for f in args.functions
+        }
     t3 = {v: table3(values[v], args.functions, args.algorithms) for v in VARIANTS}
     has_obl = "OBLPSO" in args.algorithms and len(args.algorithms) > 1
     t4 = {v: table4(values[v], args.functions, args.algorithms) for v in VARIANTS} if has_obl else None
@@ -435,7 +477,15 @@ def main(argv: list[str] | None = None) -> int:
             {"variant": v, **row}
             for v in VARIANTS
             for row in table3(values[v], args.functions, (*args.algorithms, *extra))
-        ],
+        ]
+        + (
+            [
+                {"variant": TRANSLATED, **row}
+                for row in table3(values[TRANSLATED], args.functions, ("OBLPSO", "PSO"))
+            ]
+            if with_supplement
+            else []
+        ),
     )
     if t4:
         emit("pso_study_table4.csv", [{"variant": v, **row} for v in VARIANTS for row in t4[v]])
@@ -693,6 +743,39 @@ def report(args, argv, t3, t4, t5, values, repro, wall_s, cpu_s, load_before, lo
         L.append(
             f"\nWith equal iterations OBLPSO's mean is below PSO's on {wins['unshifted']} of {len(funcs)} "
             f"functions unshifted and {wins['shifted']} of {len(funcs)} shifted.\n"
+        )
+    if TRANSLATED in values:
+        L.append("## Supplement: the same functions in moved coordinates (Eq. 16 depends on the origin)\n")
+        L.append(
+            "Box and function translated together, [lb, ub] -> [span, 2 span] per coordinate (e.g. f1's "
+            "[-100, 100] -> [200, 400]): the same problem, as a waypoint window of APSO is a box in positive "
+            "map coordinates. Same seeds as the unshifted runs, so basic PSO, which only uses differences of "
+            "positions, gives the same numbers up to rounding, while Eq. 16's lb + ub - r x now points "
+            "elsewhere: wherever r x < lb (here for every r < 1/2) it lands beyond ub and is clipped "
+            "onto ub, so the opposite points pile up on the box's upper corner.\n"
+        )
+        rows = []
+        for f in funcs:
+            u, t = values["unshifted"][f], values[TRANSLATED][f]
+            rows.append(
+                [
+                    f,
+                    fmt(u["OBLPSO"].mean()),
+                    fmt(t["OBLPSO"].mean()),
+                    fmt(u["PSO"].mean()),
+                    fmt(t["PSO"].mean()),
+                ]
+            )
+        L.append(
+            md_table(
+                ["f", "OBLPSO, Table 2 box", "OBLPSO, moved box", "PSO, Table 2 box", "PSO, moved box"], rows
+            )
+        )
+        wins = sum(
+            values[TRANSLATED][f]["OBLPSO"].mean() < values[TRANSLATED][f]["PSO"].mean() for f in funcs
+        )
+        L.append(
+            f"\nIn moved coordinates OBLPSO's mean is below PSO's on {wins} of {len(funcs)} functions.\n"
         )
 
     for v in VARIANTS:

@@ -115,3 +115,17 @@ def test_random_shift_is_reproducible_for_a_seed():
     c = tf.random_shift(fn, np.random.default_rng(6))
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(a, c)
+
+
+@pytest.mark.parametrize("name", ["f1", "f9", "f15"])
+def test_translated_is_the_same_problem_in_moved_coordinates(name):
+    fn = tf.get(name)
+    t = fn.ub - 2 * fn.lb  # box moved to [span, 2 span]
+    moved = tf.translated(fn, t)
+    np.testing.assert_allclose(moved.lb, fn.ub - fn.lb)
+    np.testing.assert_allclose(moved.ub, 2 * (fn.ub - fn.lb))
+    X = np.random.default_rng(2).uniform(fn.lb, fn.ub, (25, fn.dim))
+    np.testing.assert_allclose(moved(X + t), fn(X), rtol=1e-9, atol=1e-9)
+    assert float(moved(moved.minimiser)) == pytest.approx(fn.f_min, rel=1e-9, abs=1e-9)
+    with pytest.raises(ValueError, match="translation"):
+        tf.translated(fn, np.zeros(fn.dim + 1))
