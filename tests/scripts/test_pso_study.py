@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "scripts" / "pso_study.py"
 
@@ -58,7 +60,8 @@ def test_quick_run_writes_its_files_and_a_subset_reproduces_them(tmp_path):
         assert (out / f"pso_study_fig7_{v}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
     values = final_values(out / "pso_study_runs.csv")
-    assert len(values) == 2 * 2 * (8 + 1) * 2  # variants x functions x (algorithms + supplement) x runs
+    # variants x functions x (algorithms + equal-iterations OBLPSO) x runs, + translated OBLPSO and PSO
+    assert len(values) == 2 * 2 * (8 + 1) * 2 + 2 * 2 * 2
     with (out / "pso_study_runs.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert {int(r["evaluations"]) for r in rows if not r["algorithm"].startswith("OBLPSO")} == {200}
@@ -88,6 +91,13 @@ def test_quick_run_writes_its_files_and_a_subset_reproduces_them(tmp_path):
         "as many iterations as PSO",
     ):
         assert text in report
+    # moving the coordinates changes nothing for basic PSO (same seeds), but does for OBLPSO's Eq. 16
+    for f in ("f1", "f12"):
+        for r in ("0", "1"):
+            assert values[("translated", f, "PSO", r)] == pytest.approx(
+                values[("unshifted", f, "PSO", r)], rel=1e-6
+            )
+    assert values[("translated", "f1", "OBLPSO", "0")] != values[("unshifted", "f1", "OBLPSO", "0")]
     # the shifted variant really is shifted: values differ from the unshifted ones
     assert values[("shifted", "f1", "OBLPSO", "0")] != values[("unshifted", "f1", "OBLPSO", "0")]
 
@@ -98,7 +108,7 @@ def test_quick_run_writes_its_files_and_a_subset_reproduces_them(tmp_path):
     )
     assert done.returncode == 0, done.stderr
     again = final_values(sub / "pso_study_runs.csv")
-    assert len(again) == 2 * 2 * (3 + 1) * 2
+    assert len(again) == 2 * 2 * (3 + 1) * 2 + 2 * 2 * 2
     assert all(again[k] == values[k] for k in again)
 
 
