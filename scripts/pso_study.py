@@ -39,6 +39,7 @@ import math
 import multiprocessing
 import os
 import platform
+import resource
 import shlex
 import sys
 import time
@@ -126,7 +127,7 @@ def one_run(task: Task) -> dict:
     key = (SEED_VARIANT[task.variant], _index(task.function), RUN_LABELS.index(task.algorithm), task.run)
     rng = np.random.default_rng(np.random.SeedSequence(task.seed, spawn_key=key))
     algorithm = "OBLPSO" if task.algorithm == EQUAL_ITERATIONS else task.algorithm
-    t0 = time.perf_counter()
+    t0 = time.process_time()  # CPU seconds of this worker: unaffected by other load on the machine
     result = run(algorithm, fn, fn.lb, fn.ub, task.budget, rng)
     return {
         "variant": task.variant,
@@ -138,7 +139,7 @@ def one_run(task: Task) -> dict:
         "curve": result.curve,
         "evaluations": result.evaluations,
         "iterations": result.iterations,
-        "time_s": time.perf_counter() - t0,
+        "cpu_s": time.process_time() - t0,
     }
 
 
@@ -395,6 +396,8 @@ def main(argv: list[str] | None = None) -> int:
                 bar.update()
     wall_s = time.perf_counter() - t0
     load_after = os.getloadavg()
+    workers_cpu_s = resource.getrusage(resource.RUSAGE_CHILDREN)  # the pool's processes, now joined
+    cpu_total_s = workers_cpu_s.ru_utime + workers_cpu_s.ru_stime
 
     key = {"unshifted": 0, "shifted": 1, TRANSLATED: 2}
     results.sort(
@@ -443,7 +446,7 @@ def main(argv: list[str] | None = None) -> int:
     has_obl = "OBLPSO" in args.algorithms and len(args.algorithms) > 1
     t4 = {v: table4(values[v], args.functions, args.algorithms) for v in VARIANTS} if has_obl else None
     t5 = {v: table5(values[v], args.functions, args.algorithms) for v in VARIANTS}
-    cpu_s = {v: sum(r["time_s"] for r in results if r["variant"] == v) for v in VARIANTS}
+    cpu_s = {v: sum(r["cpu_s"] for r in results if r["variant"] == v) for v in (*VARIANTS, TRANSLATED)}
 
     files = []
 
@@ -464,7 +467,7 @@ def main(argv: list[str] | None = None) -> int:
                     "best_f",
                     "evaluations",
                     "iterations",
-                    "time_s",
+                    "cpu_s",
                 )
             }
             for r in results
@@ -504,7 +507,9 @@ def main(argv: list[str] | None = None) -> int:
         files.append(str(png))
 
     repro = reproduction(values, args.functions, args.algorithms, t4)
-    md = report(args, argv, t3, t4, t5, values, repro, wall_s, cpu_s, load_before, load_after, results)
+    md = report(
+        args, argv, t3, t4, t5, values, repro, wall_s, cpu_s, cpu_total_s, load_before, load_after, results
+    )
     (out / "pso_study.md").write_text(md)
     files.append(str(out / "pso_study.md"))
     summary = {
@@ -517,6 +522,7 @@ def main(argv: list[str] | None = None) -> int:
         "algorithms": list(args.algorithms),
         "wall_time_s": round(wall_s, 1),
         "cpu_time_s": {v: round(c, 1) for v, c in cpu_s.items()},
+        "workers_cpu_time_s": round(cpu_total_s, 1),
         "reproduction": repro,
     }
     json.dump(summary, sys.stdout, allow_nan=False, default=str)
@@ -548,7 +554,9 @@ def reproduction(values, functions, algorithms, t4) -> list[dict]:
     return rows
 
 
-def report(args, argv, t3, t4, t5, values, repro, wall_s, cpu_s, load_before, load_after, results) -> str:
+def report(
+    args, argv, t3, t4, t5, values, repro, wall_s, cpu_s, cpu_total_s, load_before, load_after, results
+) -> str:
     algos, funcs = list(args.algorithms), list(args.functions)
     info = machine_info()
     cmd = "python scripts/pso_study.py " + " ".join(
@@ -608,9 +616,11 @@ def report(args, argv, t3, t4, t5, values, repro, wall_s, cpu_s, load_before, lo
         + "."
     )
     L.append(
-        f"- Time: **{wall_s:.0f} s wall for both variants** on {args.workers} worker processes "
-        f"(CPU in runs: unshifted {cpu_s['unshifted']:.0f} s, shifted {cpu_s['shifted']:.0f} s); "
-        f"load average before {load_before[0]:.2f}, after {load_after[0]:.2f} (the machine is shared).\n"
+        f"- Time: **{wall_s:.0f} s wall for the whole study** (both variants and the supplements) on "
+        f"{args.workers} worker processes; the workers used {cpu_total_s:.0f} CPU s in all (runs: unshifted "
+        f"{cpu_s['unshifted']:.0f} s, shifted {cpu_s['shifted']:.0f} s, supplements included), so about "
+        f"{cpu_total_s / max(args.workers, 1):.0f} s wall on otherwise idle cores. Load average before "
+        f"{load_before[0]:.2f}, after {load_after[0]:.2f}: the machine was shared with other jobs.\n"
     )
 
     if repro:
