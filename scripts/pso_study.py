@@ -60,7 +60,7 @@ from planner.reference_optimisers import (
 )
 
 VARIANTS = ("unshifted", "shifted")
-DEFAULT_BUDGET = 2500  # evaluations per run, chosen so both variants finish in <= 15 min on 2 cores
+DEFAULT_BUDGET = 2000  # evaluations per run, chosen so both variants finish in <= 15 min on 2 cores
 SHIFT_MARGIN = 0.1  # shifted optimum drawn from the box shrunk by 10 % of its span on each side
 ALPHA = 0.05
 QUICK = {"runs": 2, "budget": 200, "functions": ("f1", "f12")}
@@ -833,33 +833,42 @@ def shift_sensitivity(values, funcs, algos) -> list[dict]:
 
 
 def centre_bias_text(values, funcs, algos, t5) -> str:
-    """Measured sentences on how the ranking moves when the optimum leaves the box centre."""
+    """Measured sentences on how OBLPSO's standing moves when the optimum leaves the box centre."""
     if "OBLPSO" not in algos:
         return "OBLPSO was not run, so there is nothing to compare.\n"
     rank = {v: {r["algorithm"]: r for r in t5[v][0]} for v in VARIANTS}
     ob_u, ob_s = rank["unshifted"]["OBLPSO"], rank["shifted"]["OBLPSO"]
     lines = [
-        f"OBLPSO's Friedman mean rank moves from {ob_u['mean_rank']:.2f} (rank {ob_u['rank']}) on the "
-        f"functions of Table 2 to {ob_s['mean_rank']:.2f} (rank {ob_s['rank']}) once their optima are moved "
-        "off the centre."
+        f"OBLPSO's Friedman mean rank is {ob_u['mean_rank']:.2f} (rank {ob_u['rank']} of {len(algos)})"
+        f" on the functions of Table 2 and {ob_s['mean_rank']:.2f} (rank {ob_s['rank']})"
+        " on the same functions with their optima moved off the centre."
     ]
     if "PSO" in algos:
         wins = {
-            v: [f for f in funcs if values[v][f]["OBLPSO"].mean() < values[v][f]["PSO"].mean()]
+            v: sum(values[v][f]["OBLPSO"].mean() < values[v][f]["PSO"].mean() for f in funcs)
             for v in VARIANTS
         }
         lines.append(
-            f"Its mean beats basic PSO's on {len(wins['unshifted'])} of {len(funcs)} functions unshifted and "
-            "on "
-            f"{len(wins['shifted'])} of {len(funcs)} shifted."
+            f"Its mean is below basic PSO's on {wins['unshifted']} of {len(funcs)} functions unshifted "
+            f"and on {wins['shifted']} of {len(funcs)} shifted"
         )
+        if TRANSLATED in values:
+            moved = sum(
+                values[TRANSLATED][f]["OBLPSO"].mean() < values[TRANSLATED][f]["PSO"].mean() for f in funcs
+            )
+            lines[-1] += f", and on {moved} of {len(funcs)} when only the coordinates are moved (supplement)."
+        else:
+            lines[-1] += "."
     lines.append(
-        "Eq. 16 opposes a point as lb + ub - r x, which on a box symmetric about 0 is -r x with r about 0.5: "
-        "repeated opposition shrinks points toward the origin, exactly where most of Table 2's optima lie. "
-        "For path planning this means the benchmark advantage does not transfer as such: waypoint optima sit "
-        "wherever the obstacles put them, almost never at the centre of the OBL box, so there the "
-        "opposition step is one more random-restart proposal, and the shifted column is the fairer predictor "
-        "of what it buys."
+        "The mechanism: Eq. 16 opposes a point as lb + ub - r x, on Table 2's boxes (symmetric about 0) "
+        "-r x with r around 0.5, so repeated opposition contracts the swarm's best points toward 0, exactly "
+        "where f1-f4 and f6-f10 have their optimum; the exact zeros come from that contraction, not from "
+        "search. What it means for path planning: APSO's waypoint windows are boxes in positive map "
+        "coordinates whose best waypoint lies wherever the obstacles put it, never by construction at the "
+        "origin or the box centre, and there Eq. 16 clips every opposite point with r x < lb onto the upper "
+        "bound of the box; "
+        "the shifted and moved-coordinate columns, not the Table 2 column, are the ones that predict what "
+        "the stochastic OBL contributes to APSO."
     )
     return " ".join(lines) + "\n"
 
