@@ -559,8 +559,8 @@ def report(
 ) -> str:
     algos, funcs = list(args.algorithms), list(args.functions)
     info = machine_info()
-    cmd = "python scripts/pso_study.py " + " ".join(
-        shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv)
+    cmd = " ".join(
+        ["python scripts/pso_study.py", *(shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))]
     )
     its = ", ".join(f"{a} {iterations_for(a, args.budget)}" for a in algos)
     evals = sorted({r["evaluations"] for r in results if r["algorithm"] == "OBLPSO"})
@@ -578,7 +578,8 @@ def report(
     )
     L.append(
         f"- Budget: **{args.budget} objective evaluations per run for every algorithm** (the paper gives "
-        "no budget). Iterations this buys: " + its + ". OBLPSO spends 2n + 1 = "
+        "no budget; this one lets the whole study finish within 15 minutes on 2 cores). "
+        "Iterations this buys: " + its + ". OBLPSO spends 2n + 1 = "
         f"{2 * POPULATION + 1} evaluations per iteration (n moves, n + 1 opposite points), the others n = "
         f"{POPULATION}; each run's result is the best of its first {args.budget} evaluations (OBLPSO's last "
         f"iteration overshoots to {', '.join(map(str, evals)) or '-'} evaluations; the excess is ignored)."
@@ -594,7 +595,9 @@ def report(
         "`GravitationalSearchAlgorithm` (force ~ 1/R with Euclidean R, i.e. power 1 and norm 2; "
         "G = 2.467 / t); BBO = mealpy `BBO.OriginalBBO` (mutation 0.1, 10 elites = keep rate 0.2; "
         "Table 1's migration alpha 0.9 is not exposed); SSA = mealpy `SSO.OriginalSSO` (Salp Swarm); "
-        "SCA = mealpy `SCA.OriginalSCA`; GWO = mealpy `GWO.OriginalGWO`."
+        "SCA = mealpy `SCA.OriginalSCA`; GWO = mealpy `GWO.OriginalGWO`. All run with their libraries' "
+        "defaults otherwise, untuned; niapy's GSA (every agent attracts every other, G = 2.467 / t) in "
+        "particular is far from converged at this budget."
     )
     L.append(
         "- Functions: Table 2 with the standard definitions where its formulas are garbled "
@@ -760,9 +763,10 @@ def report(
             "Box and function translated together, [lb, ub] -> [span, 2 span] per coordinate (e.g. f1's "
             "[-100, 100] -> [200, 400]): the same problem, as a waypoint window of APSO is a box in positive "
             "map coordinates. Same seeds as the unshifted runs, so basic PSO, which only uses differences of "
-            "positions, gives the same numbers up to rounding, while Eq. 16's lb + ub - r x now points "
-            "elsewhere: wherever r x < lb (here for every r < 1/2) it lands beyond ub and is clipped "
-            "onto ub, so the opposite points pile up on the box's upper corner.\n"
+            "positions, gives the same numbers up to rounding (which swarm dynamics can amplify), while "
+            "Eq. 16's lb + ub - r x now points elsewhere: wherever r x < lb (here for every r < 1/2) it "
+            "lands beyond ub and is clipped onto ub, so the opposite points pile up on the box's upper "
+            "corner.\n"
         )
         rows = []
         for f in funcs:
@@ -862,8 +866,10 @@ def centre_bias_text(values, funcs, algos, t5) -> str:
     lines.append(
         "The mechanism: Eq. 16 opposes a point as lb + ub - r x, on Table 2's boxes (symmetric about 0) "
         "-r x with r around 0.5, so repeated opposition contracts the swarm's best points toward 0, exactly "
-        "where f1-f4 and f6-f10 have their optimum; the exact zeros come from that contraction, not from "
-        "search. What it means for path planning: APSO's waypoint windows are boxes in positive map "
+        "where f1-f4 and f6-f10 have their optimum. OBLPSO's near-zero values there come from that "
+        "contraction toward the origin rather than from finding the optimum wherever it is: on the identical "
+        "problem in moved coordinates they are gone. "
+        "What it means for path planning: APSO's waypoint windows are boxes in positive map "
         "coordinates whose best waypoint lies wherever the obstacles put it, never by construction at the "
         "origin or the box centre, and there Eq. 16 clips every opposite point with r x < lb onto the upper "
         "bound of the box; "
