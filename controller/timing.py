@@ -26,6 +26,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -111,9 +112,13 @@ class Trajectory:
         """Time each node is reached, i.e. its pause starts (node 0 at t = 0)."""
         return np.array([s.start_s for s in self.segments if s.kind == "pause"])
 
+    @cached_property
+    def _starts(self) -> list[float]:
+        return [s.start_s for s in self.segments]
+
     def segment_index(self, t: float) -> int:
         """Index of the segment active at time t (clamped to the first and last)."""
-        starts = [s.start_s for s in self.segments]
+        starts = self._starts
         i = bisect.bisect_right(starts, t) - 1
         i = min(max(i, 0), len(self.segments) - 1)
         while i > 0 and self.segments[i].duration_s == 0.0 and starts[i] >= t:
