@@ -18,10 +18,10 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import pybullet as p
 
 from controller.timing import Trajectory
 from controller.tracking import Tolerances, Tracker, TrackingGains
+from sim.bullet import p
 from sim.robot import Robot, RobotSpec
 from sim.world import World, build_world
 from worlds.grid import Grid

@@ -11,9 +11,8 @@ import math
 from dataclasses import dataclass
 from importlib import resources
 
-import pybullet as p
-
 from controller.tracking import DriveGeometry
+from sim.bullet import p
 
 URDF_NAME = "diff_drive.urdf"
 

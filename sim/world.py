@@ -2,9 +2,9 @@
 
 Blocked cells are merged into axis-aligned rectangles (greedy maximal rectangles: grow each run
 of blocked cells right, then up while the whole run stays blocked), and all shelves become one
-static compound body (one base, one box child shape per rectangle); the four border walls are a
-second compound body. Few bodies keep the broadphase cheap: one body per shelf box costs about
-3x in step rate on a 20 x 20 map.
+static multi-link body (a fixed link per rectangle); the four border walls are a second one.
+Few bodies keep the per-step work cheap (one body per shelf box costs about 3x in step rate on
+a 20 x 20 map), and the contacts with all shelves are one `getContactPoints` query.
 """
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
 
+from sim.bullet import p
 from worlds.grid import Grid
 
 SHELF_HEIGHT_M = 2.0  # pallet-rack height [m]
@@ -80,21 +80,40 @@ def wall_boxes(grid: Grid, height_m: float = WALL_HEIGHT_M, t: float = WALL_THIC
     ]
 
 
-def _compound(client: int, boxes: list[Box], rgba) -> int:
-    """One static body whose child shapes are `boxes` (-1 when there are none)."""
+def _static_body(client: int, boxes: list[Box], rgba) -> int:
+    """One static multi-link body, one fixed link per box (-1 when there are none).
+
+    Not a compound shape: `createCollisionShapeArray` silently keeps only the first 16 child
+    shapes in pybullet 3.2.7, which would drop shelves. Each link gets its own broadphase AABB.
+    """
     if not boxes:
         return -1
-    kw = dict(
-        shapeTypes=[p.GEOM_BOX] * len(boxes),
-        halfExtents=[list(b.half_extents) for b in boxes],
-        physicsClientId=client,
-    )
-    col = p.createCollisionShapeArray(collisionFramePositions=[list(b.centre) for b in boxes], **kw)
-    vis = p.createVisualShapeArray(
-        visualFramePositions=[list(b.centre) for b in boxes], rgbaColors=[list(rgba)] * len(boxes), **kw
-    )
+    cols, viss = [], []
+    for b in boxes:
+        cols.append(
+            p.createCollisionShape(p.GEOM_BOX, halfExtents=list(b.half_extents), physicsClientId=client)
+        )
+        viss.append(
+            p.createVisualShape(
+                p.GEOM_BOX, halfExtents=list(b.half_extents), rgbaColor=list(rgba), physicsClientId=client
+            )
+        )
+    n = len(boxes)
     return p.createMultiBody(
-        baseMass=0.0, baseCollisionShapeIndex=col, baseVisualShapeIndex=vis, physicsClientId=client
+        baseMass=0.0,
+        baseCollisionShapeIndex=-1,
+        baseVisualShapeIndex=-1,
+        linkMasses=[0.0] * n,
+        linkCollisionShapeIndices=cols,
+        linkVisualShapeIndices=viss,
+        linkPositions=[list(b.centre) for b in boxes],
+        linkOrientations=[[0.0, 0.0, 0.0, 1.0]] * n,
+        linkInertialFramePositions=[[0.0, 0.0, 0.0]] * n,
+        linkInertialFrameOrientations=[[0.0, 0.0, 0.0, 1.0]] * n,
+        linkParentIndices=[0] * n,
+        linkJointTypes=[p.JOINT_FIXED] * n,
+        linkJointAxis=[[0.0, 0.0, 1.0]] * n,
+        physicsClientId=client,
     )
 
 
@@ -105,7 +124,7 @@ class World:
     client: int
     grid: Grid
     floor: int
-    shelves: int  # compound body of all shelf boxes, -1 on a map with no blocked cell
+    shelves: int  # one multi-link body, a link per shelf box; -1 on a map with no blocked cell
     walls: int
     shelf_boxes: tuple[Box, ...]
     wall_boxes: tuple[Box, ...]
@@ -129,8 +148,8 @@ def build_world(client: int, grid: Grid) -> World:
     p.changeDynamics(floor, -1, lateralFriction=FLOOR_FRICTION, physicsClientId=client)
     shelves = shelf_boxes(grid)
     walls = wall_boxes(grid)
-    shelf_id = _compound(client, shelves, SHELF_RGBA)
-    wall_id = _compound(client, walls, WALL_RGBA)
+    shelf_id = _static_body(client, shelves, SHELF_RGBA)
+    wall_id = _static_body(client, walls, WALL_RGBA)
     return World(
         client, grid, floor, shelf_id, wall_id, tuple(shelves), tuple(walls), time.perf_counter() - t0
     )

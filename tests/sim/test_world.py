@@ -1,7 +1,7 @@
 import numpy as np
-import pybullet as p
 import pytest
 
+from sim.bullet import p
 from sim.world import build_world, merge_rectangles, shelf_boxes, wall_boxes
 from worlds.grid import Grid
 
@@ -60,5 +60,29 @@ def test_build_world_bodies_and_contacts():
         z = p.getBasePositionAndOrientation(ball, physicsClientId=client)[0][2]
         assert z == pytest.approx(2.1, abs=0.01)
         assert p.getContactPoints(bodyA=ball, bodyB=world.shelves, physicsClientId=client)
+    finally:
+        p.disconnect(physicsClientId=client)
+
+
+def test_every_shelf_box_is_solid_on_a_map_with_many_boxes():
+    blocked = np.zeros((12, 12), bool)
+    blocked[::2, ::2] = True  # 36 separate boxes, more than a compound shape holds
+    grid = Grid(blocked)
+    boxes = shelf_boxes(grid)
+    assert len(boxes) == 36
+    client = p.connect(p.DIRECT)
+    try:
+        build_world(client, grid)
+        sphere = p.createCollisionShape(p.GEOM_SPHERE, radius=0.1, physicsClientId=client)
+        balls = [
+            p.createMultiBody(
+                0.1, sphere, basePosition=[b.centre[0], b.centre[1], 2.5], physicsClientId=client
+            )
+            for b in boxes
+        ]
+        for _ in range(480):
+            p.stepSimulation(physicsClientId=client)
+        heights = [p.getBasePositionAndOrientation(b, physicsClientId=client)[0][2] for b in balls]
+        assert np.allclose(heights, 2.1, atol=0.01)
     finally:
         p.disconnect(physicsClientId=client)
