@@ -1,0 +1,97 @@
+"""`apso run`: the plan JSON plus DESIGN.md's `execution` object, the text report, errors."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXECUTION_KEYS = [
+    "predicted_eq33_s",
+    "predicted_trajectory_s",
+    "simulated_s",
+    "collisions",
+    "max_cross_track_m",
+    "final_position_error_m",
+    "real_time_factor",
+    "rrd",
+]
+PLAN_KEYS = ["world", "algorithm", "seed", "clearance_m", "cell_size_m", "start", "goal", "path", "metrics"]
+
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def apso(*args: str, cwd=None) -> subprocess.CompletedProcess:
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])),
+    }
+    return subprocess.run(
+        [sys.executable, "-m", "sim.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=cwd,
+        env=env,
+    )
+
+
+@pytest.fixture(scope="module")
+def run_json(tmp_path_factory):
+    rrd = tmp_path_factory.mktemp("run") / "map3.rrd"
+    r = apso("run", "--world", "map3", "--rrd", str(rrd), "--json")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.count("\n") == 1
+    return json.loads(r.stdout), rrd
+
+
+def test_run_json_contract(run_json):
+    out, rrd = run_json
+    assert list(out) == [*PLAN_KEYS, "execution"]
+    e = out["execution"]
+    assert list(e)[: len(EXECUTION_KEYS)] == EXECUTION_KEYS
+    assert e["predicted_eq33_s"] == pytest.approx(out["metrics"]["motion_time_s"])
+    assert e["predicted_trajectory_s"] > e["predicted_eq33_s"]
+    assert abs(e["simulated_s"] - e["predicted_trajectory_s"]) <= max(0.01 * e["predicted_trajectory_s"], 0.1)
+    assert e["collisions"] == 0 and e["final_position_error_m"] <= 0.02
+    assert e["rrd"] == str(rrd) and rrd.stat().st_size > 0
+    n = out["metrics"]["nodes"]
+    assert len(e["node_arrival_predicted_s"]) == len(e["node_arrival_simulated_s"]) == n
+    over = e["acceleration_overhead_s"]
+    assert over["drives_s"] + over["turns_s"] == pytest.approx(
+        e["predicted_trajectory_s"] - e["predicted_eq33_s"]
+    )
+
+
+def test_run_text_shows_three_times_and_no_rrd(tmp_path):
+    r = apso("run", "--world", "map3", "--no-rrd", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    for needle in (
+        "Eq. 33 (paper)",
+        "ruckig trajectory",
+        "simulated (PyBullet)",
+        "acceleration overhead",
+        "recording: (off)",
+    ):
+        assert needle in r.stdout
+    assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--a-max", "0"], "--a-max"),
+        (["--alpha-max", "nan"], "--alpha-max"),
+        (["--algorithm", "nope"], "nope"),
+    ],
+)
+def test_bad_flags_are_one_line_errors(args, needle):
+    r = apso("run", "--no-rrd", *args)
+    assert r.returncode != 0 and r.stdout == ""
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], r.stderr
