@@ -104,13 +104,17 @@ class Robot:
         return (x, y, math.atan2(m[3], m[0]))
 
     def velocity(self) -> tuple[float, float]:
-        """(forward speed [m/s], yaw rate [rad/s]) of the base frame."""
+        """(forward speed [m/s], yaw rate [rad/s]) of the base frame (not of the centre of mass)."""
         lin, ang = p.getBaseVelocity(self.body, physicsClientId=self.client)
         _, orn = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
         m = p.getMatrixFromQuaternion(orn)
-        # the COM velocity differs from the origin's by omega x r; forward component unaffected
-        # by yaw rate only through the lateral offset (cy = 0 here), so project directly.
-        return (lin[0] * m[0] + lin[1] * m[3], ang[2])
+        cx, cy, cz = self._com_local
+        rx = m[0] * cx + m[1] * cy + m[2] * cz  # COM offset in the world frame
+        ry = m[3] * cx + m[4] * cy + m[5] * cz
+        # v_origin = v_com - omega x r  (planar part)
+        vx = lin[0] + ang[2] * ry
+        vy = lin[1] - ang[2] * rx
+        return (vx * m[0] + vy * m[3], ang[2])
 
     def wheel_speeds(self) -> tuple[float, float]:
         states = p.getJointStates(self.body, self.wheels, physicsClientId=self.client)

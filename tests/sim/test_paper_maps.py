@@ -27,3 +27,16 @@ def test_paper_map_executes_as_predicted(world, algorithm):
     assert e["final_position_error_m"] <= 0.02
     arrivals = np.array(e["node_arrival_simulated_s"])
     assert np.all(np.diff(arrivals) > 0)
+
+
+def test_same_seed_same_simulation_twice():
+    w = load_world("map3")
+    problem = Problem.from_cells(w.grid, w.start_cell, w.goal_cell)
+    results = []
+    for _ in range(2):
+        plan = solve(make_planner("apso"), problem, np.random.default_rng(3))
+        results.append(run_path(w.grid, plan.path))
+    a, b = (r.execution for r in results)
+    assert a.simulated_s == b.simulated_s
+    assert a.final_pose == b.final_pose
+    assert np.array_equal(a.node_arrival_s, b.node_arrival_s)
