@@ -6,8 +6,10 @@ Prints one JSON object. Measured side by side in one process, interleaved (limit
 logging, run with logging, limit, ...) so that load from other processes hits all three alike;
 the figures are medians over the repeats.
 
-- limit: `stepSimulation` of the robot alone on a plane, wheels driving, at the same time step;
-  its real-time factor is steps/s x time step.
+- limit: `stepSimulation` of the robot alone on a plane at the same time step, wheels driving a
+  wide circle (`limit_*`) and standing still (`limit_idle_*`); real-time factor = steps/s x step.
+  A rolling wheel keeps a 4-point contact manifold with the floor, a standing one 1 point, so
+  the driving robot is the slower, and the honest, limit.
 - run: `execute` of the planned path on the extruded map (control loop, tracker, contact
   checks), and the same plus `write_recording` of the rerun file.
 """
@@ -38,7 +40,7 @@ from sim.robot import Robot
 from worlds.catalog import load_world
 
 
-def robot_alone_steps_per_s(config: ExecutionConfig, steps: int) -> float:
+def robot_alone_steps_per_s(config: ExecutionConfig, steps: int, wheels: tuple[float, float]) -> float:
     client = p.connect(p.DIRECT)
     try:
         p.setPhysicsEngineParameter(
@@ -48,7 +50,7 @@ def robot_alone_steps_per_s(config: ExecutionConfig, steps: int) -> float:
         plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=client)
         p.createMultiBody(0.0, plane, physicsClientId=client)
         robot = Robot(client, (0.0, 0.0, 0.0), config.spec)
-        robot.set_wheel_speeds(12.0, 14.0)  # a wide circle at ~0.65 m/s
+        robot.set_wheel_speeds(*wheels)
         for _ in range(48):
             p.stepSimulation(physicsClientId=client)
         t0 = time.perf_counter()
@@ -74,13 +76,14 @@ def main(argv: list[str] | None = None) -> int:
     config = ExecutionConfig()
     trajectory = parameterise(plan.path, RobotLimits())
 
-    limit, bare, logged, bare_sps = [], [], [], []
+    limit, idle, bare, logged, bare_sps = [], [], [], [], []
     rec_s = []
     with tempfile.TemporaryDirectory() as tmp:
         rrd = Path(tmp) / "bench.rrd"
         execute(world.grid, trajectory, config)  # warm caches once
         for _ in range(args.repeats):
-            limit.append(robot_alone_steps_per_s(config, args.limit_steps))
+            limit.append(robot_alone_steps_per_s(config, args.limit_steps, (12.0, 14.0)))  # circle, 0.65 m/s
+            idle.append(robot_alone_steps_per_s(config, args.limit_steps, (0.0, 0.0)))  # standing
             ex = execute(world.grid, trajectory, config)
             bare.append(ex.simulated_s / ex.wall_time_s)
             bare_sps.append(ex.physics_steps / ex.wall_time_s)
@@ -105,6 +108,10 @@ def main(argv: list[str] | None = None) -> int:
         "body_count": ex.body_count,
         "limit_steps_per_s": med(limit),
         "limit_real_time_factor": limit_rtf,
+        "limit_idle_steps_per_s": med(idle),
+        "limit_idle_real_time_factor": med(idle) * config.time_step_s,
+        "ratio_run_to_idle_limit": med(bare) / (med(idle) * config.time_step_s),
+        "ratio_run_with_rrd_to_idle_limit": med(logged) / (med(idle) * config.time_step_s),
         "run_steps_per_s": med(bare_sps),
         "run_real_time_factor": med(bare),
         "run_with_rrd_real_time_factor": med(logged),
@@ -112,7 +119,12 @@ def main(argv: list[str] | None = None) -> int:
         "ratio_run_to_limit": med(bare) / limit_rtf,
         "ratio_run_with_rrd_to_limit": med(logged) / limit_rtf,
         "goal": {"ratio_run_to_limit": 0.6, "ratio_run_with_rrd_to_limit": 0.45},
-        "samples": {"limit_steps_per_s": limit, "run_rtf": bare, "run_with_rrd_rtf": logged},
+        "samples": {
+            "limit_steps_per_s": limit,
+            "limit_idle_steps_per_s": idle,
+            "run_rtf": bare,
+            "run_with_rrd_rtf": logged,
+        },
         "machine": {
             "cpus": os.cpu_count(),
             "python": sys.version.split()[0],
