@@ -279,6 +279,8 @@ def figure(runs: list[dict], path: Path) -> None:
         ax.set_xlabel("a_max [m/s$^2$] (alpha_max = pi a_max)")
         ax.set_ylabel("motion time [s]")
         ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(maps) :]:
+        ax.set_visible(False)
     axes.flat[0].legend(fontsize=7, ncol=2)
     fig.suptitle("Eq. 33 (infinite acceleration) vs ruckig trajectory vs PyBullet execution, mean over seeds")
     fig.savefig(path, dpi=120)
