@@ -5,7 +5,8 @@ trajectory's segments in order, and a segment ends when the *measured* pose arri
 clock says so:
 
 - drive: ends when the measured progress along the segment is within `position_tol_m` of its
-  length and the online profile has finished; then the node's pause starts.
+  length and the online profile has finished (at the control tick nearest the profile's end,
+  so the 80 Hz clock does not bias arrivals late); then the node's pause starts.
 - rotate: ends when the measured heading is within `heading_tol_rad` of the next segment's
   heading and the online profile has finished.
 - pause: holds the wheels for t_p, counted from the tick the node was reached.
@@ -126,7 +127,6 @@ class Tracker:
         self._otg = Ruckig(1, self.dt)
         self._inp = InputParameter(1)
         self._out = OutputParameter(1)
-        self._finish_next = False
         self.index = 0
         self._pause_start_s = 0.0  # node 0's pause starts at t = 0
         self.done = False
