@@ -1,9 +1,8 @@
-"""`pybullet`, imported without its "pybullet build time: ..." banner.
+"""The one place that imports pybullet, with its "pybullet build time" banner kept off stderr.
 
-pybullet's C module writes that banner to file descriptor 2 when it is first imported, which
-would break the CLI's promise of one clear line on stderr for an error. The import runs with
-fd 2 pointed at /dev/null and restored right after; nothing else is silenced. Every sim module
-imports pybullet from here: `from sim.bullet import p`.
+The banner is printed by the C extension when it loads; the CLI promises one line on stderr per
+error and clean stdout for `--json`, so the import runs with file descriptor 2 pointed at
+/dev/null. Use `from sim.bullet import p`.
 """
 
 from __future__ import annotations
@@ -12,14 +11,9 @@ import os
 import sys
 
 
-def _import_pybullet():
-    try:
-        sys.stderr.flush()
-        saved = os.dup(2)
-    except (OSError, ValueError):  # no usable fd 2 (embedded interpreters): import plainly
-        import pybullet
-
-        return pybullet
+def _import_quietly():
+    sys.stderr.flush()
+    saved = os.dup(2)
     devnull = os.open(os.devnull, os.O_WRONLY)
     try:
         os.dup2(devnull, 2)
@@ -31,4 +25,4 @@ def _import_pybullet():
     return pybullet
 
 
-p = _import_pybullet()
+p = _import_quietly()
