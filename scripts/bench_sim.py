@@ -4,7 +4,8 @@
 
 Prints one JSON object. Measured side by side in one process, interleaved (limit, run without
 logging, run with logging, limit, ...) so that load from other processes hits all three alike;
-the figures are medians over the repeats.
+the figures are medians over the repeats, both in wall-clock time (`wall`) and in this process's
+CPU time (`cpu`, which other processes on a busy machine disturb much less).
 
 - limit: `stepSimulation` of the robot alone on a plane at the same time step, wheels driving a
   wide circle (`limit_*`) and standing still (`limit_idle_*`); real-time factor = steps/s x step.
@@ -34,18 +35,19 @@ from planner.base import solve
 from planner.problem import Problem
 from planner.registry import make_planner
 from sim.bullet import p
-from sim.execute import ExecutionConfig, execute
+from sim.execute import ExecutionConfig, configure_engine, execute
 from sim.recording import write_recording
 from sim.robot import Robot
 from worlds.catalog import load_world
 
 
-def robot_alone_steps_per_s(config: ExecutionConfig, steps: int, wheels: tuple[float, float]) -> float:
+def robot_alone_steps_per_s(
+    config: ExecutionConfig, steps: int, wheels: tuple[float, float]
+) -> tuple[float, float]:
+    """(steps per wall second, steps per CPU second) of the robot alone on a plane."""
     client = p.connect(p.DIRECT)
     try:
-        p.setPhysicsEngineParameter(
-            fixedTimeStep=config.time_step_s, deterministicOverlappingPairs=1, physicsClientId=client
-        )
+        configure_engine(client, config)  # the run's engine settings
         p.setGravity(0, 0, -9.81, physicsClientId=client)
         plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=client)
         p.createMultiBody(0.0, plane, physicsClientId=client)
@@ -54,9 +56,10 @@ def robot_alone_steps_per_s(config: ExecutionConfig, steps: int, wheels: tuple[f
         for _ in range(48):
             p.stepSimulation(physicsClientId=client)
         t0 = time.perf_counter()
+        c0 = time.process_time()
         for _ in range(steps):
             p.stepSimulation(physicsClientId=client)
-        return steps / (time.perf_counter() - t0)
+        return (steps / (time.perf_counter() - t0), steps / (time.process_time() - c0))
     finally:
         p.disconnect(physicsClientId=client)
 
@@ -76,57 +79,67 @@ def main(argv: list[str] | None = None) -> int:
     config = ExecutionConfig()
     trajectory = parameterise(plan.path, RobotLimits())
 
-    limit, idle, bare, logged, bare_sps = [], [], [], [], []
-    rec_s = []
+    dt = config.time_step_s
+    # samples[clock][name]: real-time factors per repeat, clock "wall" or "cpu"
+    samples = {
+        clock: {k: [] for k in ("limit_driving", "limit_idle", "run", "run_with_rrd")}
+        for clock in ("wall", "cpu")
+    }
+    rec_wall = []
     with tempfile.TemporaryDirectory() as tmp:
         rrd = Path(tmp) / "bench.rrd"
         execute(world.grid, trajectory, config)  # warm caches once
         for _ in range(args.repeats):
-            limit.append(robot_alone_steps_per_s(config, args.limit_steps, (12.0, 14.0)))  # circle, 0.65 m/s
-            idle.append(robot_alone_steps_per_s(config, args.limit_steps, (0.0, 0.0)))  # standing
+            for name, wheels in (("limit_driving", (12.0, 14.0)), ("limit_idle", (0.0, 0.0))):
+                wall_sps, cpu_sps = robot_alone_steps_per_s(config, args.limit_steps, wheels)
+                samples["wall"][name].append(wall_sps * dt)
+                samples["cpu"][name].append(cpu_sps * dt)
             ex = execute(world.grid, trajectory, config)
-            bare.append(ex.simulated_s / ex.wall_time_s)
-            bare_sps.append(ex.physics_steps / ex.wall_time_s)
+            samples["wall"]["run"].append(ex.simulated_s / ex.wall_time_s)
+            samples["cpu"]["run"].append(ex.simulated_s / ex.cpu_time_s)
             ex = execute(world.grid, trajectory, config)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             write_recording(rrd, world.grid, trajectory, ex)
-            rec = time.perf_counter() - t0
-            rec_s.append(rec)
-            logged.append(ex.simulated_s / (ex.wall_time_s + rec))
+            rec, rec_cpu = time.perf_counter() - t0, time.process_time() - c0
+            rec_wall.append(rec)
+            samples["wall"]["run_with_rrd"].append(ex.simulated_s / (ex.wall_time_s + rec))
+            samples["cpu"]["run_with_rrd"].append(ex.simulated_s / (ex.cpu_time_s + rec_cpu))
     med = statistics.median
-    limit_rtf = med(limit) * config.time_step_s
+    figures = {}
+    for clock, rows in samples.items():
+        m = {k: med(v) for k, v in rows.items()}
+        figures[clock] = {
+            "limit_driving_rtf": m["limit_driving"],
+            "limit_driving_steps_per_s": m["limit_driving"] / dt,
+            "limit_idle_rtf": m["limit_idle"],
+            "limit_idle_steps_per_s": m["limit_idle"] / dt,
+            "run_rtf": m["run"],
+            "run_steps_per_s": ex.physics_steps / ex.simulated_s * m["run"],
+            "run_with_rrd_rtf": m["run_with_rrd"],
+            "ratio_run_to_driving_limit": m["run"] / m["limit_driving"],
+            "ratio_run_with_rrd_to_driving_limit": m["run_with_rrd"] / m["limit_driving"],
+            "ratio_run_to_idle_limit": m["run"] / m["limit_idle"],
+            "ratio_run_with_rrd_to_idle_limit": m["run_with_rrd"] / m["limit_idle"],
+        }
     out = {
         "world": args.world,
         "algorithm": args.algorithm,
         "seed": args.seed,
         "repeats": args.repeats,
-        "time_step_s": config.time_step_s,
+        "time_step_s": dt,
         "control_hz": 1.0 / config.control_dt_s,
         "simulated_s": ex.simulated_s,
         "physics_steps": ex.physics_steps,
         "shelf_boxes": ex.shelf_boxes,
         "body_count": ex.body_count,
-        "limit_steps_per_s": med(limit),
-        "limit_real_time_factor": limit_rtf,
-        "limit_idle_steps_per_s": med(idle),
-        "limit_idle_real_time_factor": med(idle) * config.time_step_s,
-        "ratio_run_to_idle_limit": med(bare) / (med(idle) * config.time_step_s),
-        "ratio_run_with_rrd_to_idle_limit": med(logged) / (med(idle) * config.time_step_s),
-        "run_steps_per_s": med(bare_sps),
-        "run_real_time_factor": med(bare),
-        "run_with_rrd_real_time_factor": med(logged),
-        "recording_wall_s": med(rec_s),
-        "ratio_run_to_limit": med(bare) / limit_rtf,
-        "ratio_run_with_rrd_to_limit": med(logged) / limit_rtf,
+        "recording_wall_s": med(rec_wall),
         "goal": {"ratio_run_to_limit": 0.6, "ratio_run_with_rrd_to_limit": 0.45},
-        "samples": {
-            "limit_steps_per_s": limit,
-            "limit_idle_steps_per_s": idle,
-            "run_rtf": bare,
-            "run_with_rrd_rtf": logged,
-        },
+        "wall": figures["wall"],
+        "cpu": figures["cpu"],
+        "samples": samples,
         "machine": {
             "cpus": os.cpu_count(),
+            "load_average_1min": os.getloadavg()[0],
             "python": sys.version.split()[0],
             "platform": platform.platform(),
         },

@@ -40,6 +40,9 @@ SAMPLE_FIELDS = (
 )
 
 
+CONTACT_TOL_M = 0.0  # a manifold point counts as a contact at distance <= this [m]
+
+
 class ExecutionError(RuntimeError):
     """The robot did not complete the trajectory."""
 
@@ -72,12 +75,17 @@ class ExecutionConfig:
     control_hz: float = 80.0  # tracker rate [Hz]; rounded to a whole number of physics steps
     time_limit_s: float | None = None  # default: 1.5 x trajectory duration + 10 s
     settle_steps: int = 48  # physics steps with the wheels held before t = 0 (robot settles)
+    # Contact points farther apart than this are dropped from a manifold [m]. Bullet's default
+    # (0.02 m) keeps ~4 stale points per rolling wheel, which halves the step rate of a moving
+    # robot; 1 mm keeps one point per wheel and leaves the trajectory unchanged. Bullet keeps
+    # this value process-wide, so `configure_engine` sets it before every run.
+    contact_breaking_threshold_m: float = 0.001
     gains: TrackingGains = field(default_factory=TrackingGains)
     tolerances: Tolerances = field(default_factory=Tolerances)
     spec: RobotSpec = field(default_factory=RobotSpec)
 
     def __post_init__(self) -> None:
-        for name in ("time_step_s", "control_hz"):
+        for name in ("time_step_s", "control_hz", "contact_breaking_threshold_m"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"ExecutionConfig.{name} must be a finite number > 0, got {value!r}")
@@ -107,6 +115,7 @@ class Execution:
     max_cross_track_m: float
     physics_steps: int
     wall_time_s: float  # stepping loop only
+    cpu_time_s: float  # the same loop in process CPU time (robust to load from other processes)
     build_time_s: float  # world + robot
     body_count: int
     shelf_boxes: int
@@ -126,11 +135,19 @@ def execute(grid: Grid, trajectory: Trajectory, config: ExecutionConfig | None =
         p.disconnect(physicsClientId=client)
 
 
+def configure_engine(client: int, cfg: ExecutionConfig) -> None:
+    """Fixed time step, deterministic pair order, the contact breaking threshold."""
+    p.setPhysicsEngineParameter(
+        fixedTimeStep=cfg.time_step_s,
+        deterministicOverlappingPairs=1,
+        contactBreakingThreshold=cfg.contact_breaking_threshold_m,
+        physicsClientId=client,
+    )
+
+
 def _run(client: int, grid: Grid, trajectory: Trajectory, cfg: ExecutionConfig) -> Execution:
     t_build = time.perf_counter()
-    p.setPhysicsEngineParameter(
-        fixedTimeStep=cfg.time_step_s, deterministicOverlappingPairs=1, physicsClientId=client
-    )
+    configure_engine(client, cfg)
     world: World = build_world(client, grid)
     start = trajectory.segments[0].start_pose
     first_heading = trajectory.path.headings_rad[0]
@@ -153,6 +170,7 @@ def _run(client: int, grid: Grid, trajectory: Trajectory, cfg: ExecutionConfig) 
     in_contact = False
     k = 0
     t0 = time.perf_counter()
+    c0 = time.process_time()
     while True:
         t = k * dt
         pose = robot.pose()
@@ -192,7 +210,8 @@ def _run(client: int, grid: Grid, trajectory: Trajectory, cfg: ExecutionConfig) 
             step(physicsClientId=client)
             touching = False
             for ob in obstacles:
-                if contacts(bodyA=body, bodyB=ob, physicsClientId=client):
+                points = contacts(bodyA=body, bodyB=ob, physicsClientId=client)
+                if points and min(cp[8] for cp in points) <= CONTACT_TOL_M:
                     touching = True
             if touching:
                 contact_steps += 1
@@ -201,6 +220,7 @@ def _run(client: int, grid: Grid, trajectory: Trajectory, cfg: ExecutionConfig) 
             in_contact = touching
         k += 1
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     samples = {name: np.array([r[i] for r in rows]) for i, name in enumerate(SAMPLE_FIELDS)}
     samples["segment"] = samples["segment"].astype(np.int64)
     final = rows[-1][1:4]
@@ -216,6 +236,7 @@ def _run(client: int, grid: Grid, trajectory: Trajectory, cfg: ExecutionConfig) 
         max_cross_track_m=float(np.max(samples["cross_track_m"])),
         physics_steps=k * spt,
         wall_time_s=wall,
+        cpu_time_s=cpu,
         build_time_s=build_time,
         body_count=world.body_count,
         shelf_boxes=len(world.shelf_boxes),
