@@ -1,0 +1,141 @@
+"""The exact optimum: brute force on tiny grids, and no planner beats it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from planner.astar import AStar
+from planner.base import solve
+from planner.errors import NoPathFound
+from planner.metrics import MotionModel
+from planner.optimal import Optimal, ShortestLength, fastest_path, shortest_path
+from planner.problem import Path, Problem
+from planner.thetastar import ThetaStar
+from planner.visibility import convex_corners, visibility_graph
+from worlds.grid import Grid
+
+MODEL = MotionModel()
+
+
+def _time(points: np.ndarray) -> float:
+    p = Path(points)
+    return MODEL.motion_time_s(p.length_m, p.nodes, p.turn_rad)
+
+
+def _brute_force(problem: Problem) -> float:
+    """Minimum Eq. 33 motion time over every simple path of the visibility graph (branch and bound)."""
+    g = visibility_graph(problem)
+    n = len(g.points)
+    adj = [[] for _ in range(n)]
+    for i, j in g.edges:
+        adj[i].append(j)
+        adj[j].append(i)
+    best = [math.inf]
+
+    def dfs(path: list[int]) -> None:
+        pts = g.points[path]
+        # Cost so far is a lower bound on any extension (all terms are non-negative).
+        lb = _time(pts) if len(path) >= 2 else 0.0
+        if lb >= best[0]:
+            return
+        if path[-1] == 1:
+            best[0] = lb
+            return
+        for k in adj[path[-1]]:
+            if k not in path:
+                dfs(path + [k])
+
+    dfs([0])
+    return best[0]
+
+
+def _tiny_problems():
+    rng = np.random.default_rng(7)
+    out = []
+    while len(out) < 12:
+        w, h = rng.integers(3, 6, size=2)
+        blocked = rng.random((h, w)) < 0.3
+        blocked[0, 0] = blocked[-1, -1] = False
+        c = float(rng.choice([0.0, 0.1, 0.2]))
+        try:
+            p = Problem.from_cells(Grid(blocked), (1, 1), (int(w), int(h)), c)
+            fastest_path(p)
+        except NoPathFound:
+            continue
+        out.append(p)
+    return out
+
+
+@pytest.mark.parametrize("problem", _tiny_problems())
+def test_fastest_equals_brute_force_on_tiny_grids(problem):
+    got = _time(fastest_path(problem).waypoints)
+    assert got == pytest.approx(_brute_force(problem), abs=1e-9)
+
+
+@pytest.mark.parametrize("problem", _tiny_problems()[:6])
+def test_paths_are_valid_and_references_are_consistent(problem):
+    fast, short = fastest_path(problem), shortest_path(problem)
+    for p in (fast, short):
+        assert problem.collision.path_valid(p.waypoints)
+        assert np.allclose(p.waypoints[0], problem.start) and np.allclose(p.waypoints[-1], problem.goal)
+    # Each is optimal for its own objective.
+    assert short.length_m <= fast.length_m + 1e-9
+    assert _time(fast.waypoints) <= _time(short.waypoints) + 1e-9
+
+
+def test_free_grid_gives_the_straight_line():
+    p = Problem.from_cells(Grid(np.zeros((6, 8), bool)), (1, 1), (8, 6), 0.25)
+    path = fastest_path(p)
+    assert path.nodes == 2
+    assert path.length_m == pytest.approx(math.hypot(7, 5))
+
+
+def test_convex_corners_skip_walls_and_reflex_corners():
+    # An L of three blocked cells: 5 convex corners (the inner corner of the L is reflex,
+    # and the corners shared along the straight edges lie on walls).
+    blocked = np.zeros((5, 5), bool)
+    blocked[1, 1] = blocked[1, 2] = blocked[2, 1] = True
+    p = Problem.from_cells(Grid(blocked), (1, 1), (5, 5), 0.0)
+    corners = convex_corners(p)
+    assert len(corners) == 5
+    assert p.collision.points_valid(corners).all()
+
+
+def test_walled_off_goal_raises_no_path():
+    blocked = np.zeros((5, 5), bool)
+    blocked[:, 2] = True
+    p = Problem.from_cells(Grid(blocked), (1, 1), (5, 5), 0.0)
+    for planner in (Optimal(), ShortestLength()):
+        with pytest.raises(NoPathFound):
+            planner.plan(p, np.random.default_rng(0))
+
+
+def _maze(seed: int) -> Grid:
+    """A 20 x 20 map of random 2 x 2 blocks (no diagonal pinches), corners kept free."""
+    rng = np.random.default_rng(seed)
+    b = np.zeros((20, 20), bool)
+    for _ in range(28):
+        x, y = rng.integers(0, 19, 2)
+        b[y : y + 2, x : x + 2] = True
+    b[:2, :2] = False
+    b[-2:, -2:] = False
+    return Grid(b)
+
+
+@pytest.mark.parametrize("clearance", [0.0, 0.25])
+def test_no_deterministic_planner_beats_the_optimum(clearance):
+    checked = 0
+    for seed in range(6):
+        try:
+            p = Problem.from_cells(_maze(seed), (1, 1), (20, 20), clearance)
+            best = solve(Optimal(), p, np.random.default_rng(0)).metrics.motion_time_s
+        except NoPathFound:
+            continue
+        for planner in (ThetaStar(), AStar(), ShortestLength()):
+            t = solve(planner, p, np.random.default_rng(0)).metrics.motion_time_s
+            assert best <= t + 1e-6, planner.name
+        checked += 1
+    assert checked >= 3

@@ -1,0 +1,119 @@
+"""The experiment runner: one row per key, independent validity, resume after SIGKILL."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from sim.experiment import ExperimentSpec, Task, read_rows, run_experiment, run_task
+
+ROOT = Path(__file__).resolve().parents[2]
+WORLD = "map1"
+
+
+def _keys(rows):
+    return [(r["world"], r["algorithm"], r["seed"]) for r in rows]
+
+
+def test_one_row_per_key_with_metrics_and_validity(tmp_path):
+    out = tmp_path / "r.jsonl"
+    spec = ExperimentSpec((WORLD,), ("optimal", "rrt"), (0, 1, 2), 0.25)
+    s = run_experiment(spec, out, workers=2)
+    rows = read_rows(out)
+    assert sorted(_keys(rows)) == sorted(t.key for t in spec.tasks())
+    assert s.ran == 6 and s.already_done == 0 and s.invalid == 0
+    for r in rows:
+        assert r["status"] == "ok" and r["valid"] is True
+        assert set(r["metrics"]) == {
+            "length_m", "nodes", "turn_rad", "planning_time_s", "motion_time_s", "objective_s"
+        }
+        assert r["metrics"]["nodes"] == len(r["path"])
+    # A second call finds everything done and appends nothing.
+    s2 = run_experiment(spec, out, workers=2)
+    assert s2.ran == 0 and s2.already_done == 6
+    assert len(read_rows(out)) == 6
+
+
+def test_rows_reproduce_with_the_seed():
+    a = run_task(Task(WORLD, "rrt", 3, 0.25))
+    b = run_task(Task(WORLD, "rrt", 3, 0.25))
+    assert a["path"] == b["path"]
+
+
+def test_invalid_path_is_caught_independently():
+    from planner.problem import Problem
+    from sim.experiment import _world, check_path
+
+    w = _world(WORLD)
+    p = Problem.from_cells(w.grid, w.start_cell, w.goal_cell, 0.25)
+    assert not check_path(p, [p.start, p.goal]) or p.collision.segment_valid(p.start, p.goal)
+    assert not check_path(p, [p.start, (p.goal[0] - 1, p.goal[1])])  # does not end at the goal
+
+
+def test_torn_last_line_is_cut_and_the_run_completed(tmp_path):
+    out = tmp_path / "r.jsonl"
+    spec = ExperimentSpec((WORLD,), ("optimal",), (0, 1, 2), 0.25)
+    row = run_task(Task(WORLD, "optimal", 0, 0.25))
+    text = json.dumps(row)
+    out.write_text(text + "\n" + text[: len(text) // 2])  # a write cut short by a kill
+    s = run_experiment(spec, out, workers=1)
+    assert s.already_done == 1 and s.ran == 2
+    rows = read_rows(out)
+    assert sorted(_keys(rows)) == sorted(t.key for t in spec.tasks())
+    assert out.read_bytes().endswith(b"\n")
+    assert all(json.loads(line) for line in out.read_text().splitlines())
+
+
+def test_other_clearance_in_the_file_is_refused(tmp_path):
+    out = tmp_path / "r.jsonl"
+    run_experiment(ExperimentSpec((WORLD,), ("optimal",), (0,), 0.25), out, workers=1)
+    with pytest.raises(ValueError, match="clearance"):
+        run_experiment(ExperimentSpec((WORLD,), ("optimal",), (1,), 0.0), out, workers=1)
+
+
+def test_unknown_names_fail_before_running(tmp_path):
+    with pytest.raises(ValueError, match="nosuch"):
+        run_experiment(ExperimentSpec((WORLD,), ("nosuch",), (0,), 0.25), tmp_path / "r.jsonl")
+    assert not (tmp_path / "r.jsonl").exists()
+
+
+def test_sigkill_mid_run_then_rerun_gives_exactly_one_row_per_key(tmp_path):
+    out = tmp_path / "r.jsonl"
+    algorithms = ("apso", "prm", "rrt", "thetastar")
+    seeds = 15
+    cmd = [
+        sys.executable, "-m", "sim.cli", "experiment", "--worlds", WORLD,
+        "--algorithms", ",".join(algorithms), "--seeds", str(seeds), "--out", str(out),
+        "--workers", "2", "--no-progress", "--json",
+    ]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and len(read_rows(out)) < 3:
+            time.sleep(0.005)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=10)
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)  # the pool workers the driver left behind
+        except ProcessLookupError:
+            pass
+    total = len(algorithms) * seeds
+    before = len(read_rows(out))
+    assert proc.returncode == -signal.SIGKILL
+    assert 3 <= before < total, "the kill must land mid-run"
+    done = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout)["experiment"]
+    assert summary["already_done"] == before and summary["ran"] == total - before
+    keys = _keys(read_rows(out))
+    assert len(keys) == len(set(keys)) == total
