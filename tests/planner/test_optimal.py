@@ -14,7 +14,7 @@ from planner.metrics import MotionModel
 from planner.optimal import Optimal, ShortestLength, fastest_path, shortest_path
 from planner.problem import Path, Problem
 from planner.thetastar import ThetaStar
-from planner.visibility import convex_corners, visibility_graph
+from planner.visibility import convex_corners, seam_free, visibility_graph
 from worlds.grid import Grid
 
 MODEL = MotionModel()
@@ -139,3 +139,33 @@ def test_no_deterministic_planner_beats_the_optimum(clearance):
             assert best <= t + 1e-6, planner.name
         checked += 1
     assert checked >= 3
+
+
+def test_seams_between_blocked_cells_are_not_passages():
+    # A two-cell-wide wall at clearance 0: the kernel accepts the segment along the seam
+    # x = 2 through it (each cell's open interior is untouched); seam_free does not.
+    blocked = np.zeros((5, 4), bool)
+    blocked[2, :] = True
+    grid = Grid(blocked)
+    a, b = np.array([[2.0, 1.0]]), np.array([[2.0, 4.0]])
+    p = Problem(grid, (2.0, 1.0), (2.0, 4.0), 0.0)
+    assert p.collision.segments_valid(a, b)[0]  # the kernel's per-cell reading
+    assert not seam_free(grid, 0.0, a, b)[0]
+    assert not seam_free(grid, 0.0, np.array([[0.0, 1.0]]), np.array([[0.0, 4.0]]))[0]  # map border
+    assert seam_free(grid, 0.0, np.array([[0.0, 0.5]]), np.array([[4.0, 0.5]]))[0]  # free row
+    with pytest.raises(NoPathFound):
+        fastest_path(p)
+
+
+@pytest.mark.parametrize("clearance", [0.0, 0.25])
+def test_optimum_is_never_beaten_on_the_paper_maps(clearance):
+    from planner.registry import make_planner
+    from worlds.catalog import load_world
+
+    for name in ("map1", "map2", "map3", "map4", "map5", "map6"):
+        w = load_world(name)
+        p = Problem.from_cells(w.grid, w.start_cell, w.goal_cell, clearance)
+        best = solve(Optimal(), p, np.random.default_rng(0)).metrics.motion_time_s
+        for algo in ("apso", "astar", "thetastar", "prm", "rrt", "birrt", "optimal_length"):
+            t = solve(make_planner(algo), p, np.random.default_rng(1)).metrics.motion_time_s
+            assert best <= t + 1e-6, (name, algo)
