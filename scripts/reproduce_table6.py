@@ -29,6 +29,7 @@ from sim.experiment_report import build_report
 
 MAPS = ("map1", "map2", "map3", "map4", "map5", "map6")
 ALGORITHMS = ("apso", "astar", "prm", "rrt", "birrt", "thetastar", "optimal")
+REFERENCES = ("optimal_length",)  # the shortest-length path, a second reference column
 PACKAGES = ("numpy", "scipy", "numba", "ompl", "matplotlib")
 
 
@@ -69,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     results = out_dir / "results.jsonl"
     if args.fresh and results.exists():
         results.unlink()
-    spec = ExperimentSpec(MAPS, ALGORITHMS, tuple(range(args.seeds)), args.clearance)
+    spec = ExperimentSpec(MAPS, ALGORITHMS + REFERENCES, tuple(range(args.seeds)), args.clearance)
     t0 = time.perf_counter()
     summary = run_experiment(spec, results, workers=args.workers, progress=not args.no_progress)
     wall = time.perf_counter() - t0
@@ -78,8 +79,9 @@ def main(argv: list[str] | None = None) -> int:
             "# Table 6 / Table 7 reproduction",
             "",
             f"Command: `python scripts/reproduce_table6.py --seeds {args.seeds} --clearance "
-            f"{args.clearance:g}`; {len(MAPS)} maps x {len(ALGORITHMS)} algorithms x {args.seeds} seeds "
-            f"= {summary.tasks} runs, clearance {args.clearance:g} m, start (1,1) -> goal (20,20).",
+            f"{args.clearance:g}`; {len(MAPS)} maps x {len(ALGORITHMS)} algorithms (+ the shortest-length "
+            f"reference `optimal_length`) x {args.seeds} seeds = {summary.tasks} runs, clearance "
+            f"{args.clearance:g} m, start (1,1) -> goal (20,20).",
             "",
             f"Machine: {_machine()}. Versions: {_versions()}.",
             "",
@@ -89,6 +91,14 @@ def main(argv: list[str] | None = None) -> int:
             "Motion time is Eq. 33 without the planning time; `optimal` is the minimum of it over paths "
             "bending on grown-cell corners (visibility graph + Dijkstra over edge states), the reference "
             "of every gap. Gaps use medians over the seeds.",
+            "",
+            "Settings: APSO and A* with their defaults (`planner.apso`, `planner.astar`); RRT and "
+            "RRT-Connect (Bi-RRT) are OMPL's, range 2 cells, stop at the first exact solution "
+            "(budget 50 000 iterations / 10 s); PRM grows OMPL's roadmap (150 milestones per step, "
+            "k-nearest connections) and is queried by Dijkstra; Theta* runs on cell centres. Every "
+            "validity test is the exact kernel at the clearance. Raw paths, no smoothing. At clearance "
+            "0 a path may touch obstacle corners (DESIGN.md), so straight lines through corner-to-corner "
+            "diagonals are valid; lines along the seam between two blocked cells are not.",
             "",
         ]
     )

@@ -35,8 +35,9 @@ METRICS = (
     ("nodes", "node number"),
     ("motion_time_s", "motion time (s)"),
 )
-REFERENCE = "optimal"
+REFERENCE = "optimal"  # the gaps' reference; names starting with it are references, not rivals
 FOCUS = "apso"
+BEATS_S = 1e-4  # a median motion time this much lower counts as beating the focus algorithm [s]
 
 
 def _order(values, preferred) -> list[str]:
@@ -242,14 +243,51 @@ def markdown(rep: Report, header: str = "") -> str:
         for w, ranks in f["mean_rank_by_world"].items():
             lines.append(f"| {w} | " + " | ".join(_fmt(ranks.get(a)) for a in algos) + " |")
         lines.append("| **all** | " + " | ".join(_fmt(f["mean_rank"].get(a)) for a in algos) + " |")
+    lines += findings(rep)
     v = rep.validity
     lines += [
         "",
-        f"Validity (checked independently of the planners, exact kernel and its numpy restatement): "
+        "Validity (checked independently of the planners: endpoints, the compiled kernel anew, its "
+        "numpy restatement, and no segment along a seam between blocked cells): "
         f"{v['valid']} of {v['found']} paths found are valid; {v['failed']} runs found no path.",
         "",
     ]
     return "\n".join(lines)
+
+
+def findings(rep: Report) -> list[str]:
+    """Plain sentences: the focus algorithm's gap per map, and who beats it where."""
+    index = {(e["world"], e["algorithm"]): e for e in rep.table6}
+    if not any(a == FOCUS for _w, a in index) or not any(a == REFERENCE for _w, a in index):
+        return []
+    out = ["", f"## Gap of {FOCUS} to the optimum, and who beats it", ""]
+    for w in rep.worlds:
+        mine = index.get((w, FOCUS))
+        if mine is None:
+            continue
+        med = mine["motion_time_s_median"]
+        beaten = [
+            f"{a} ({index[(w, a)]['motion_time_s_median']:.3f} s)"
+            for a in rep.algorithms
+            if a != FOCUS and not a.startswith(REFERENCE) and (w, a) in index
+            and index[(w, a)]["motion_time_s_median"] < med - BEATS_S
+        ]
+        rivals = [
+            index[(w, a)] for a in rep.algorithms
+            if a != FOCUS and not a.startswith(REFERENCE) and (w, a) in index
+        ]
+        closest = min(rivals, key=lambda e: e["motion_time_s_median"], default=None)
+        out.append(
+            f"- {w}: {FOCUS} median {med:.3f} s, {mine['gap_to_optimum_median_pct']:.2f} % above the "
+            f"optimum ({index[(w, REFERENCE)]['motion_time_s_median']:.3f} s); "
+            + (("beaten on the median by " + ", ".join(beaten)) if beaten else "no baseline beats it")
+            + (
+                f"; closest baseline {closest['algorithm']}, {closest['gap_to_optimum_median_pct']:.2f} % "
+                "above the optimum" if closest else ""
+            )
+            + "."
+        )
+    return out
 
 
 def _write_csv(path: Path, rows: list[dict]) -> None:
@@ -279,7 +317,7 @@ def _figures(rows, worlds, algos, outdir: Path) -> dict:
         except Exception:  # a results file from a world we cannot load: no map figure
             continue
         grid = world.grid
-        fig, ax = plt.subplots(figsize=(6, 6))
+        fig, ax = plt.subplots(figsize=(8.2, 6))
         wm, hm = grid.size_m
         ax.imshow(grid.blocked, origin="lower", cmap="Greys", extent=(0, wm, 0, hm), vmin=0, vmax=1.4)
         start = goal = None
@@ -305,7 +343,7 @@ def _figures(rows, worlds, algos, outdir: Path) -> dict:
         ax.set_title(f"{w}: median-motion-time path of each algorithm")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        ax.legend(fontsize=7, loc="lower right")
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
         fig.tight_layout()
         path = outdir / f"paths_{w}.png"
         fig.savefig(path, dpi=110)
