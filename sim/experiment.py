@@ -17,6 +17,7 @@ optional extra); both run the same `run_task`.
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
 import time
@@ -268,7 +269,15 @@ def _ray(tasks: list[Task], workers: int, address: str | None) -> Iterator[dict]
         ) from exc
     started = False
     if not ray.is_initialized():
-        kwargs = {"include_dashboard": False, "log_to_driver": False}
+        # Workers import this package; point them at the tree this driver runs from.
+        root = str(Path(__file__).resolve().parents[1])
+        path = os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH", "")) if p)
+        kwargs = {
+            "include_dashboard": False,
+            "log_to_driver": False,
+            "logging_level": logging.WARNING,
+            "runtime_env": {"env_vars": {"PYTHONPATH": path}},
+        }
         if address:
             ray.init(address=address, **kwargs)
         else:
