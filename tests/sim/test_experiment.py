@@ -117,3 +117,17 @@ def test_sigkill_mid_run_then_rerun_gives_exactly_one_row_per_key(tmp_path):
     assert summary["already_done"] == before and summary["ran"] == total - before
     keys = _keys(read_rows(out))
     assert len(keys) == len(set(keys)) == total
+
+
+def test_independent_check_rejects_a_seam_through_a_wall():
+    import numpy as np
+
+    from planner.problem import Problem
+    from sim.experiment import check_path
+    from worlds.grid import Grid
+
+    blocked = np.zeros((5, 4), bool)
+    blocked[2, :] = True  # a wall one cell thick across the map
+    p = Problem(Grid(blocked), (2.0, 1.0), (2.0, 4.0), 0.0)
+    assert p.collision.path_valid(np.array([p.start, p.goal]))  # the kernel alone lets it through
+    assert not check_path(p, [p.start, p.goal])
