@@ -3,8 +3,11 @@
 DESIGN.md: the configuration-space obstacle of a blocked cell is the cell grown by `c` on every
 side (a square of side s + 2c). A segment is valid when it does not enter the open interior of
 any grown cell and stays at least `c` inside the map border. Touching is allowed with a
-tolerance of 1e-9 m. This replaces the paper's circle test of Eq. 8-9, which leaves gaps between
-cells or closes corridors.
+tolerance of 1e-9 m. The obstacle is the union of the grown cells (outside the grid counts as
+blocked), so at c = 0 a segment lying exactly on the shared edge of two blocked cells, which is
+in neither cell's open interior, is a passage through a wall and invalid too (`_seam_hit`).
+This replaces the paper's circle test of Eq. 8-9, which leaves gaps between cells or closes
+corridors.
 
 The test per (segment, grown cell) is a strict Liang-Barsky clip against the grown square shrunk
 by the tolerance: the segment is invalid when the clipped parameter interval has positive length.
@@ -57,6 +60,54 @@ def _hits_open_box(x0, y0, dx, dy, xlo, xhi, ylo, yhi):
     return t0 < t1
 
 
+@numba.njit(cache=True, inline="always")
+def _closed_off(blocked, row, col):
+    """Blocked, counting every cell outside the grid as blocked."""
+    h, w = blocked.shape
+    if row < 0 or col < 0 or row >= h or col >= w:
+        return True
+    return blocked[row, col]
+
+
+@numba.njit(cache=True)
+def _seam_hit(blocked, s, tol, x0, y0, dx, dy, row, col):
+    """At clearance 0 only: does the segment run along a seam of the blocked cell [row, col]?
+
+    Two edge-adjacent blocked cells (or a blocked cell and the outside) share an edge that lies
+    inside the obstacle although it belongs to neither cell's open interior; likewise a vertex
+    whose four cells are all blocked. Each such edge or vertex is covered by an open box that
+    lies inside the union of the cells around it, so only true passages through the wall are
+    caught. (At clearance > 0 neighbouring grown cells overlap and cover their seams.)
+    """
+    h = 0.5 * s
+    xl, xr, yb, yt = col * s, (col + 1) * s, row * s, (row + 1) * s
+    for side in range(4):  # right, left, top, bottom edge
+        if side == 0 and _closed_off(blocked, row, col + 1):
+            if _hits_open_box(x0, y0, dx, dy, xr - h, xr + h, yb + tol, yt - tol):
+                return True
+        elif side == 1 and _closed_off(blocked, row, col - 1):
+            if _hits_open_box(x0, y0, dx, dy, xl - h, xl + h, yb + tol, yt - tol):
+                return True
+        elif side == 2 and _closed_off(blocked, row + 1, col):
+            if _hits_open_box(x0, y0, dx, dy, xl + tol, xr - tol, yt - h, yt + h):
+                return True
+        elif side == 3 and _closed_off(blocked, row - 1, col):
+            if _hits_open_box(x0, y0, dx, dy, xl + tol, xr - tol, yb - h, yb + h):
+                return True
+    for vr in range(row, row + 2):  # the cell's four vertices, (vr, vc) in lattice units
+        for vc in range(col, col + 2):
+            if (
+                _closed_off(blocked, vr - 1, vc - 1)
+                and _closed_off(blocked, vr - 1, vc)
+                and _closed_off(blocked, vr, vc - 1)
+                and _closed_off(blocked, vr, vc)
+            ):
+                xv, yv = vc * s, vr * s
+                if _hits_open_box(x0, y0, dx, dy, xv - h, xv + h, yv - h, yv + h):
+                    return True
+    return False
+
+
 @numba.njit(cache=True)
 def _segment_valid(blocked, s, c, tol, x0, y0, x1, y1):
     height, width = blocked.shape
@@ -68,12 +119,14 @@ def _segment_valid(blocked, s, c, tol, x0, y0, x1, y1):
         return False
     if not (math.isfinite(x0) and math.isfinite(y0) and math.isfinite(x1) and math.isfinite(y1)):
         return False
+    seams = c <= tol  # grown cells do not overlap: test the seams between them too
     dx = x1 - x0
     dy = y1 - y0
     xmin = min(x0, x1)
     xmax = max(x0, x1)
-    col_lo = max(int(math.floor((xmin - c) / s)), 0)
-    col_hi = min(int(math.floor((xmax + c) / s)), width - 1)
+    pad = 1 if seams else 0  # a seam is on a cell's edge: look one cell further
+    col_lo = max(int(math.floor((xmin - c) / s)) - pad, 0)
+    col_hi = min(int(math.floor((xmax + c) / s)) + pad, width - 1)
     for col in range(col_lo, col_hi + 1):
         bxlo = col * s - c + tol
         bxhi = (col + 1) * s + c - tol
@@ -90,13 +143,13 @@ def _segment_valid(blocked, s, c, tol, x0, y0, x1, y1):
             yb = y0 + tb * dy
         ymin = min(ya, yb)
         ymax = max(ya, yb)
-        row_lo = max(int(math.floor((ymin - c) / s)), 0)
-        row_hi = min(int(math.floor((ymax + c) / s)), height - 1)
+        row_lo = max(int(math.floor((ymin - c) / s)) - pad, 0)
+        row_hi = min(int(math.floor((ymax + c) / s)) + pad, height - 1)
         for row in range(row_lo, row_hi + 1):
             if blocked[row, col]:
-                if _hits_open_box(
-                    x0, y0, dx, dy, bxlo, bxhi, row * s - c + tol, (row + 1) * s + c - tol
-                ):
+                if _hits_open_box(x0, y0, dx, dy, bxlo, bxhi, row * s - c + tol, (row + 1) * s + c - tol):
+                    return False
+                if seams and _seam_hit(blocked, s, tol, x0, y0, dx, dy, row, col):
                     return False
     return True
 
@@ -159,8 +212,14 @@ class Collision:
     def segment_valid(self, a, b) -> bool:
         return bool(
             _segment_valid(
-                self._blocked, self._s, self.clearance_m, self.tol_m,
-                float(a[0]), float(a[1]), float(b[0]), float(b[1]),
+                self._blocked,
+                self._s,
+                self.clearance_m,
+                self.tol_m,
+                float(a[0]),
+                float(a[1]),
+                float(b[0]),
+                float(b[1]),
             )
         )
 
@@ -187,26 +246,62 @@ class Collision:
         return int(bad[0]) if len(bad) else None
 
 
+def obstacle_boxes(grid: Grid, clearance_m: float, tol_m: float = TOUCH_TOL_M) -> np.ndarray:
+    """(k, 4) open boxes [xlo, xhi, ylo, yhi] whose union is the kernel's obstacle interior.
+
+    The grown blocked cells shrunk by the tolerance; at clearance <= tolerance also the seam
+    boxes of `_seam_hit` (shared edges between blocked cells or with the outside, and vertices
+    with four blocked cells around them). Plain numpy, for the reference and for drawing.
+    """
+    s, c, tol = grid.cell_size_m, clearance_m, tol_m
+    ij = grid.blocked_index.astype(np.float64)  # (k, 2) 0-based (col, row)
+    boxes = [
+        np.column_stack(
+            [
+                ij[:, 0] * s - c + tol,
+                (ij[:, 0] + 1) * s + c - tol,
+                ij[:, 1] * s - c + tol,
+                (ij[:, 1] + 1) * s + c - tol,
+            ]
+        )
+    ]
+    if c <= tol and len(ij):
+        pad = np.ones((grid.height + 2, grid.width + 2), dtype=bool)  # outside is blocked
+        pad[1:-1, 1:-1] = grid.blocked
+        h = 0.5 * s
+        # vertical seams x = k s between horizontally adjacent closed cells (k = 0 .. W)
+        r, k = np.nonzero(pad[1:-1, :-1] & pad[1:-1, 1:])  # cells (r, k-1) and (r, k)
+        boxes.append(np.column_stack([k * s - h, k * s + h, r * s + tol, (r + 1) * s - tol]))
+        # horizontal seams y = k s
+        k, cc = np.nonzero(pad[:-1, 1:-1] & pad[1:, 1:-1])
+        boxes.append(np.column_stack([cc * s + tol, (cc + 1) * s - tol, k * s - h, k * s + h]))
+        # vertices with all four cells closed
+        vr, vc = np.nonzero(pad[:-1, :-1] & pad[:-1, 1:] & pad[1:, :-1] & pad[1:, 1:])
+        boxes.append(np.column_stack([vc * s - h, vc * s + h, vr * s - h, vr * s + h]))
+    return np.concatenate(boxes).astype(np.float64)
+
+
 def segments_valid_reference(
     grid: Grid, clearance_m: float, a: np.ndarray, b: np.ndarray, tol_m: float = TOUCH_TOL_M
 ) -> np.ndarray:
-    """Plain-numpy statement of the same rule: every segment against every grown blocked cell.
+    """Plain-numpy statement of the same rule: every segment against every obstacle box.
 
-    Memory is O(segments x blocked cells); meant for tests and small maps, not for planning.
+    Memory is O(segments x boxes); meant for tests and small maps, not for planning.
     """
     a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
     b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
-    s, c = grid.cell_size_m, clearance_m
+    c = clearance_m
     w_m, h_m = grid.size_m
     pts = np.concatenate([a, b], axis=0)
     inside = (pts[:, 0] >= c - tol_m) & (pts[:, 0] <= w_m - c + tol_m)
     inside &= (pts[:, 1] >= c - tol_m) & (pts[:, 1] <= h_m - c + tol_m)
-    border_ok = inside[: len(a)] & inside[len(a):]
-    ij = grid.blocked_index.astype(np.float64)  # (k, 2) 0-based (col, row)
-    if len(ij) == 0:
+    inside &= np.isfinite(pts).all(axis=1)
+    border_ok = inside[: len(a)] & inside[len(a) :]
+    boxes = obstacle_boxes(grid, c, tol_m)
+    if len(boxes) == 0:
         return border_ok
-    lo = ij * s - c + tol_m  # (k, 2)
-    hi = (ij + 1) * s + c - tol_m
+    lo = boxes[:, [0, 2]]  # (k, 2)
+    hi = boxes[:, [1, 3]]
     p0 = a[:, None, :]  # (m, 1, 2)
     d = (b - a)[:, None, :]
     with np.errstate(divide="ignore", invalid="ignore"):

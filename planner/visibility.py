@@ -13,17 +13,8 @@ cost an extra node. The nudge `NUDGE_M` is only used to classify a corner:
                              reflex one three.
 
 Edges join every pair of vertices (start and goal included) that see each other: the segment
-is valid for the exact kernel (`Collision.segments_valid`, one batch call for all pairs) and
-does not run along a seam (`seam_free`).
-
-Seams: at clearance 0 the grown cells of two adjacent blocked cells share an edge, and the
-kernel, testing each cell's open interior on its own, accepts a segment lying exactly on that
-shared edge, i.e. through the middle of a wall (likewise along the map border past blocked
-border cells). Corners lie on such lines, so a corner-to-corner search finds these paths;
-`seam_free` rejects them. (At clearance > 0 the grown cells overlap and there are no seams.)
-
-    @@@@|@@@@      x = k s, blocked on both sides over the segment's span: not a passage
-    @@@@|@@@@
+is valid for the exact kernel (`Collision.segments_valid`, one batch call for all pairs), which
+also rejects a segment along the seam between two blocked cells at clearance 0.
 """
 
 from __future__ import annotations
@@ -32,9 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.geometry import TOUCH_TOL_M
 from planner.problem import Problem
-from worlds.grid import Grid
 
 NUDGE_M = 1e-6  # probe offset around a corner to classify it [m]
 
@@ -81,37 +70,6 @@ def convex_corners(problem: Problem, nudge_m: float = NUDGE_M) -> np.ndarray:
     return np.unique(pts, axis=0)
 
 
-def seam_free(
-    grid: Grid, clearance_m: float, a: np.ndarray, b: np.ndarray, tol_m: float = TOUCH_TOL_M
-) -> np.ndarray:
-    """False for segments a[k] -> b[k] that run along a seam between blocked cells (see above)."""
-    a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
-    b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
-    ok = np.ones(len(a), dtype=bool)
-    if clearance_m > tol_m:
-        return ok
-    s = grid.cell_size_m
-    walls = np.pad(grid.blocked, 1, constant_values=True)  # outside the grid is obstacle
-    for axis in (0, 1):  # axis 0: vertical segments on x = k s; axis 1: horizontal on y = k s
-        line = a[:, axis]
-        k = np.round(line / s)
-        cand = (np.abs(a[:, axis] - b[:, axis]) <= tol_m) & (np.abs(line - k * s) <= tol_m)
-        for idx in np.flatnonzero(cand):
-            lo, hi = sorted((a[idx, 1 - axis], b[idx, 1 - axis]))
-            first = int(np.floor((lo + tol_m) / s))
-            last = int(np.ceil((hi - tol_m) / s)) - 1
-            kk = int(k[idx])
-            for i in range(max(first, -1), min(last, walls.shape[axis] - 2) + 1):
-                if axis == 0:
-                    both = walls[i + 1, kk] and walls[i + 1, kk + 1]
-                else:
-                    both = walls[kk, i + 1] and walls[kk + 1, i + 1]
-                if both:
-                    ok[idx] = False
-                    break
-    return ok
-
-
 def visibility_graph(problem: Problem, nudge_m: float = NUDGE_M) -> VisibilityGraph:
     """Build the graph over start, goal and the convex corners with exact-kernel line of sight."""
     corners = convex_corners(problem, nudge_m)
@@ -119,7 +77,6 @@ def visibility_graph(problem: Problem, nudge_m: float = NUDGE_M) -> VisibilityGr
     n = len(points)
     i, j = np.triu_indices(n, k=1)
     visible = problem.collision.segments_valid(points[i], points[j])
-    visible &= seam_free(problem.grid, problem.clearance_m, points[i], points[j])
     i, j = i[visible], j[visible]
     lengths = np.hypot(*(points[j] - points[i]).T)
     points.setflags(write=False)

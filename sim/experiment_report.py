@@ -247,8 +247,8 @@ def markdown(rep: Report, header: str = "") -> str:
     v = rep.validity
     lines += [
         "",
-        "Validity (checked independently of the planners: endpoints, the compiled kernel anew, its "
-        "numpy restatement, and no segment along a seam between blocked cells): "
+        "Validity (checked independently of the planners: endpoints, the compiled kernel anew and "
+        "its numpy restatement): "
         f"{v['valid']} of {v['found']} paths found are valid; {v['failed']} runs found no path.",
         "",
     ]

@@ -83,3 +83,30 @@ def test_polylines_and_paths():
     assert col.path_valid(good) and not col.path_valid(bad)
     assert col.first_invalid_segment(bad) == 0 and col.first_invalid_segment(good) is None
     assert list(col.polylines_valid(np.stack([good, bad]))) == [True, False]
+
+
+def test_seams_between_blocked_cells_are_walls():
+    """At clearance 0 the shared edge of two blocked cells lies inside the obstacle."""
+    b = np.zeros((5, 4), dtype=bool)
+    b[1, :] = True  # row y in [1, 2] fully blocked: a wall across the map
+    b[3, 1:3] = True  # cells (2, 4), (3, 4): a two-cell shelf, seam x = 2
+    grid = Grid(b)
+    col = Collision(grid, 0.0)
+    cases = [
+        ((2.0, 0.5), (2.0, 2.5), False),  # up the seam x = 2 through the wall
+        ((0.0, 0.5), (0.0, 2.5), False),  # along the map border past the wall's end cell
+        ((2.0, 3.5), (2.0, 4.0), False),  # into the shelf along its seam
+        ((2.0, 3.5), (2.0, 3.5), False),  # a point on the seam
+        ((1.0, 3.0), (3.0, 3.0), True),  # along the shelf's outer bottom edge: touching
+        ((0.5, 0.5), (3.5, 1.0), True),  # touching the wall's bottom face
+        ((0.0, 0.2), (0.0, 0.9), True),  # along the border next to a free cell
+        ((2.0, 2.0), (2.0, 2.0), True),  # a point on the wall's top face
+    ]
+    for a, bb, valid in cases:
+        assert col.segment_valid(a, bb) is valid, (a, bb)
+        assert bool(segments_valid_reference(grid, 0.0, np.array([a]), np.array([bb]))[0]) is valid
+    # a 2 x 2 block: its centre vertex is inside the obstacle
+    blk = np.zeros((4, 4), dtype=bool)
+    blk[1:3, 1:3] = True
+    assert not Collision(Grid(blk), 0.0).segment_valid((2.0, 2.0), (2.0, 2.0))
+    assert Collision(Grid(blk), 0.0).segment_valid((1.0, 1.0), (1.0, 1.0))  # an outer corner

@@ -14,7 +14,7 @@ from planner.metrics import MotionModel
 from planner.optimal import Optimal, ShortestLength, fastest_path, shortest_path
 from planner.problem import Path, Problem
 from planner.thetastar import ThetaStar
-from planner.visibility import convex_corners, seam_free, visibility_graph
+from planner.visibility import convex_corners, visibility_graph
 from worlds.grid import Grid
 
 MODEL = MotionModel()
@@ -142,17 +142,15 @@ def test_no_deterministic_planner_beats_the_optimum(clearance):
 
 
 def test_seams_between_blocked_cells_are_not_passages():
-    # A two-cell-wide wall at clearance 0: the kernel accepts the segment along the seam
-    # x = 2 through it (each cell's open interior is untouched); seam_free does not.
+    # A wall one cell thick at clearance 0: corners lie on the seam x = 2 through it, and on
+    # the map border past its end cells; neither is a passage.
     blocked = np.zeros((5, 4), bool)
     blocked[2, :] = True
     grid = Grid(blocked)
-    a, b = np.array([[2.0, 1.0]]), np.array([[2.0, 4.0]])
     p = Problem(grid, (2.0, 1.0), (2.0, 4.0), 0.0)
-    assert p.collision.segments_valid(a, b)[0]  # the kernel's per-cell reading
-    assert not seam_free(grid, 0.0, a, b)[0]
-    assert not seam_free(grid, 0.0, np.array([[0.0, 1.0]]), np.array([[0.0, 4.0]]))[0]  # map border
-    assert seam_free(grid, 0.0, np.array([[0.0, 0.5]]), np.array([[4.0, 0.5]]))[0]  # free row
+    assert not p.collision.segment_valid((2.0, 1.0), (2.0, 4.0))
+    assert not p.collision.segment_valid((0.0, 1.0), (0.0, 4.0))  # map border
+    assert p.collision.segment_valid((0.0, 0.5), (4.0, 0.5))  # free row
     with pytest.raises(NoPathFound):
         fastest_path(p)
 

@@ -129,5 +129,5 @@ def test_independent_check_rejects_a_seam_through_a_wall():
     blocked = np.zeros((5, 4), bool)
     blocked[2, :] = True  # a wall one cell thick across the map
     p = Problem(Grid(blocked), (2.0, 1.0), (2.0, 4.0), 0.0)
-    assert p.collision.path_valid(np.array([p.start, p.goal]))  # the kernel alone lets it through
+    assert not p.collision.path_valid(np.array([p.start, p.goal]))
     assert not check_path(p, [p.start, p.goal])
