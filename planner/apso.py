@@ -19,6 +19,9 @@ Choices the paper leaves open (DESIGN.md), fields of `APSOParams`:
   lies inside it; the margin lets the node leave that box (needed when K_n and K_n+2 align).
 - Particle 0 starts at the current node (an elitist seed), so the window always holds one
   feasible particle and the node is replaced only by a strictly better one.
+- Before the final redundant-node removal, nodes within `snap_m` (1e-4 m) of a grown-cell
+  corner are moved onto it (`prune.snap_to_corners`): the PSO reaches a corner only to about
+  1e-6 m, which would leave chains of nearly collinear nodes the exact kernel cannot merge.
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ from planner.astar import cells_to_path, grid_path, warm_up_kernels
 from planner.geometry import segment_valid_compiled
 from planner.metrics import MotionModel
 from planner.problem import Path, Problem
-from planner.prune import prune, remove_collinear_cells
+from planner.prune import prune, remove_collinear_cells, snap_to_corners
 from planner.pso import PSOParams, minimise
 
 
@@ -46,13 +49,16 @@ class APSOParams:
     pso: PSOParams = field(default_factory=PSOParams)
     fitness: Literal["length", "time"] = "time"
     margin_cells: float = 1.0
+    snap_m: float = 1e-4
     model: MotionModel = field(default_factory=MotionModel)
 
     def __post_init__(self) -> None:
         if self.fitness not in ("length", "time"):
             raise ValueError(f"fitness must be 'length' or 'time', got {self.fitness!r}")
-        if not (math.isfinite(self.margin_cells) and self.margin_cells >= 0):
-            raise ValueError(f"margin_cells must be a finite number >= 0, got {self.margin_cells!r}")
+        for name in ("margin_cells", "snap_m"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
 
 
 @numba.njit(cache=True, inline="always")
@@ -119,6 +125,7 @@ class APSO:
     def plan(self, problem: Problem, rng: np.random.Generator) -> Path:
         nodes = self.key_nodes(problem)
         nodes = self.refine(problem, nodes, rng)
+        nodes = snap_to_corners(nodes, problem.collision, self.params.snap_m)
         return Path(prune(nodes, problem.collision))
 
     def refine(self, problem: Problem, nodes: np.ndarray, rng: np.random.Generator) -> np.ndarray:

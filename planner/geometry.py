@@ -119,9 +119,14 @@ def _segment_valid(blocked, s, c, tol, x0, y0, x1, y1):
         return False
     if not (math.isfinite(x0) and math.isfinite(y0) and math.isfinite(x1) and math.isfinite(y1)):
         return False
-    seams = c <= tol  # grown cells do not overlap: test the seams between them too
     dx = x1 - x0
     dy = y1 - y0
+    # Grown cells do not overlap at c = 0: test the seams between them too. A segment can lie
+    # in a seam without entering a cell only when it runs along a grid line (or is a point on one).
+    seams = c <= tol and (
+        (abs(dx) <= 2 * tol and abs(x0 - round(x0 / s) * s) <= tol)
+        or (abs(dy) <= 2 * tol and abs(y0 - round(y0 / s) * s) <= tol)
+    )
     xmin = min(x0, x1)
     xmax = max(x0, x1)
     pad = 1 if seams else 0  # a seam is on a cell's edge: look one cell further

@@ -72,6 +72,35 @@ def remove_transitions(points: np.ndarray, collision: Collision) -> np.ndarray:
     return p[keep]
 
 
+def snap_to_corners(points: np.ndarray, collision: Collision, snap_m: float) -> np.ndarray:
+    """Move each interior node that lies within `snap_m` of a grown-cell corner onto it.
+
+    Grown-cell corners sit at k s +- c on each axis. A node the PSO has pushed against a corner
+    converges to it only to ~1e-6 m, and a chain of such nodes along one line cannot be merged
+    by `remove_transitions` (the merged segment would clip the corners by more than the 1e-9 m
+    tolerance). On the corner exactly, it can. A node moves only if both of its segments stay
+    valid.
+    """
+    p = np.array(points, dtype=np.float64)
+    if snap_m <= 0 or len(p) <= 2:
+        return p
+    s, c = collision.grid.cell_size_m, collision.clearance_m
+    for k in range(1, len(p) - 1):
+        snapped = p[k].copy()
+        for axis in range(2):
+            v = p[k, axis]
+            cands = [np.round((v - c) / s) * s + c, np.round((v + c) / s) * s - c]
+            best = min(cands, key=lambda q: abs(q - v))
+            if abs(best - v) <= snap_m:
+                snapped[axis] = best
+        if np.array_equal(snapped, p[k]) or np.hypot(*(snapped - p[k])) > snap_m:
+            continue
+        ok = collision.segments_valid(np.array([p[k - 1], snapped]), np.array([snapped, p[k + 1]]))
+        if ok.all():
+            p[k] = snapped
+    return p
+
+
 def prune(points: np.ndarray, collision: Collision) -> np.ndarray:
     """Both passes of Sec. III-A on a valid polyline in metres."""
     return remove_transitions(remove_collinear_points(points), collision)

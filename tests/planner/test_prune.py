@@ -8,7 +8,13 @@ from hypothesis import strategies as st
 
 from planner.astar import cells_to_path, grid_path
 from planner.problem import Path, Problem
-from planner.prune import prune, remove_collinear_cells, remove_collinear_points, remove_transitions
+from planner.prune import (
+    prune,
+    remove_collinear_cells,
+    remove_collinear_points,
+    remove_transitions,
+    snap_to_corners,
+)
 from tests.conftest import grids
 
 
@@ -57,3 +63,27 @@ def test_transition_kept_only_where_the_shortcut_collides():
     col = problem.collision
     for k in range(1, len(out) - 1):  # dropping any kept node would collide (SIT.1)
         assert not col.segment_valid(out[k - 1], out[k + 1])
+
+
+def test_snap_to_corners_lets_a_touching_chain_merge():
+    """Nodes 1e-6 m off corners on alternating sides of y = x merge once snapped onto them."""
+    from worlds.grid import Grid
+
+    b = np.zeros((6, 6), dtype=bool)
+    b[1, 2] = True  # below y = x, touching it at its corner (2, 2)
+    b[3, 2] = True  # above, touching at (3, 3)
+    b[3, 4] = True  # below, touching at (4, 4)
+    problem = Problem.from_cells(Grid(b), (1, 1), (6, 6), 0.0)
+    col = problem.collision
+    e = 1e-6
+    corners = np.array([[2.0, 2.0], [3.0, 3.0], [4.0, 4.0]])
+    off = np.array([[-e, e], [e, -e], [-e, e]])  # each on the free side of its own corner
+    nodes = np.vstack([problem.start, corners + off, problem.goal])
+    assert col.path_valid(nodes)
+    assert not col.segment_valid(nodes[1], nodes[3])  # clips the corner (3, 3) by ~1e-6 m
+    assert len(prune(nodes, col)) > 2
+    snapped = snap_to_corners(nodes, col, 1e-4)
+    assert np.array_equal(snapped[1:-1], corners)
+    assert col.path_valid(snapped)
+    assert len(prune(snapped, col)) == 2  # start and goal see each other along y = x
+    assert np.array_equal(snap_to_corners(nodes, col, 0.0), nodes)
