@@ -8,7 +8,9 @@ if [ ! -x .venv/bin/python ]; then
 fi
 PY=.venv/bin/python
 "$PY" -m pip install --quiet --upgrade pip
-"$PY" -m pip install --quiet -e ".[test,cluster]"
+"$PY" -m pip install --quiet -e ".[test,cluster,study]"
+# The [study] extra must not downgrade numpy below 2 (rerun-sdk needs numpy >= 2).
+"$PY" -c "import numpy, rerun; assert int(numpy.__version__.split('.')[0]) >= 2, numpy.__version__"
 "$PY" -m ruff check .
 set +e
 "$PY" -m pytest -q
