@@ -2,8 +2,10 @@
 
 The shortest (and, with turns costed, the fastest) polygonal path among polygonal obstacles
 bends only at convex obstacle corners. Here the obstacles are the blocked cells grown by the
-clearance `c` (DESIGN.md), so the candidate bends are their corners, each nudged outward along
-its diagonal by `NUDGE_M` so that it is a valid point for the exact kernel:
+clearance `c` (DESIGN.md), so the candidate bends are their corners. A corner itself is a valid
+point (the kernel allows touching), so the vertices are the exact corners: nudging them outward
+would make the segment between two corners on one diagonal clip the corner between them, and
+cost an extra node. The nudge `NUDGE_M` is only used to classify a corner:
 
         (-,+) | (+,+)        a corner of a grown cell pointing (+,+) is convex when, of the
      ---------+------        four points one nudge away around it, only the inward one (-,-)
@@ -11,7 +13,8 @@ its diagonal by `NUDGE_M` so that it is a valid point for the exact kernel:
                              reflex one three.
 
 Edges join every pair of vertices (start and goal included) that see each other: the segment
-is valid for the exact kernel (`Collision.segments_valid`, one batch call for all pairs).
+is valid for the exact kernel (`Collision.segments_valid`, one batch call for all pairs), which
+also rejects a segment along the seam between two blocked cells at clearance 0.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ import numpy as np
 
 from planner.problem import Problem
 
-NUDGE_M = 1e-6  # outward offset of a corner so it is a valid point [m]
+NUDGE_M = 1e-6  # probe offset around a corner to classify it [m]
 
 
 @dataclass(frozen=True, eq=False)
@@ -38,7 +41,7 @@ class VisibilityGraph:
 
 
 def convex_corners(problem: Problem, nudge_m: float = NUDGE_M) -> np.ndarray:
-    """(k, 2) nudged convex corners of the grown blocked cells that are valid points."""
+    """(k, 2) convex corners of the grown blocked cells whose surroundings are free."""
     grid, col = problem.grid, problem.collision
     s, c = grid.cell_size_m, problem.clearance_m
     ij = grid.blocked_index.astype(np.float64)  # 0-based (column, row)
@@ -61,9 +64,10 @@ def convex_corners(problem: Problem, nudge_m: float = NUDGE_M) -> np.ndarray:
     )  # (4k, 4, 2)
     ok = col.points_valid(quadrants.reshape(-1, 2)).reshape(-1, 4)
     convex = ok[:, 0] & ok[:, 1] & ok[:, 2] & ~ok[:, 3]
-    pts = corners[convex] + nudge_m * outward[convex]
+    pts = corners[convex]
+    pts = pts[col.points_valid(pts)]
     # Neighbouring cells share corners: keep one copy of each point.
-    return np.unique(np.round(pts, 12), axis=0)
+    return np.unique(pts, axis=0)
 
 
 def visibility_graph(problem: Problem, nudge_m: float = NUDGE_M) -> VisibilityGraph:
