@@ -10,7 +10,7 @@ PY=.venv/bin/python
 "$PY" -m pip install --quiet --upgrade pip
 "$PY" -m pip install --quiet -e ".[test,cluster,study]"
 # The [study] extra must not downgrade numpy below 2 (rerun-sdk needs numpy >= 2).
-"$PY" -c "import numpy, rerun; assert int(numpy.__version__.split('.')[0]) >= 2, numpy.__version__"
+"$PY" -c "import numpy, rerun, mealpy, niapy; assert int(numpy.__version__.split('.')[0]) >= 2, numpy.__version__"
 "$PY" -m ruff check .
 set +e
 "$PY" -m pytest -q
