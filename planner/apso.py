@@ -39,7 +39,7 @@ from planner.geometry import segment_valid_compiled
 from planner.metrics import MotionModel
 from planner.problem import Path, Problem
 from planner.prune import prune, remove_collinear_cells, snap_to_corners
-from planner.pso import PSOParams, minimise
+from planner.pso import CompiledObjective, PSOParams, minimise
 
 
 @dataclass(frozen=True)
@@ -70,12 +70,14 @@ def _turn(ux, uy, vx, vy):
 
 
 @numba.njit(cache=True)
-def _window_fitness(blocked, s, c, tol, P, win, weights):
+def _window_fitness(P, data):
     """Eq. 21-22 (w_turn = 0) or the window's Eq. 33 share, +inf where a segment is invalid.
 
-    win rows: K_n, K_n+2, the node before K_n, the node after K_n+2; weights: 1/v_m (or 1),
-    1/v_i (or 0), has-before and has-after flags.
+    data = (blocked, s, c, tol) of the kernel, then win and weights. win rows: K_n, K_n+2, the
+    node before K_n, the node after K_n+2; weights: 1/v_m (or 1), 1/v_i (or 0), has-before and
+    has-after flags.
     """
+    blocked, s, c, tol, win, weights = data
     a, b, prev, nxt = win[0], win[1], win[2], win[3]
     w_len, w_turn, has_prev, has_next = weights[0], weights[1], weights[2] > 0, weights[3] > 0
     k = P.shape[0]
@@ -132,7 +134,7 @@ class APSO:
         """One sliding-window pass of the improved PSO over the interior nodes (Fig. 5)."""
         p = self.params
         nodes = np.array(nodes, dtype=np.float64)
-        blocked, s, clear, tol = problem.collision.arrays
+        kernel = problem.collision.arrays
         c = problem.clearance_m
         w_m, h_m = problem.grid.size_m
         margin = p.margin_cells * problem.grid.cell_size_m
@@ -153,9 +155,7 @@ class APSO:
 
             win = np.array([a, b, prev, nxt])
             weights = np.array([w_len, w_turn, float(has_prev), float(has_next)])
-
-            def fitness(P, win=win, weights=weights):
-                return _window_fitness(blocked, s, clear, tol, P, win, weights)
+            fitness = CompiledObjective(_window_fitness, kernel + (win, weights))
 
             r = rng.uniform(0.0, 1.0, (n_pop, 2))
             init = a + (b - a) * r  # Eq. 17-18, separate r for x and y

@@ -29,7 +29,6 @@ Choices the paper leaves open (DESIGN.md), each a field of `PSOParams`:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
@@ -88,11 +87,11 @@ class PSOResult:
     evaluations: int
 
 
-def inertia_weight(params: PSOParams, k: int, rng: np.random.Generator) -> float:
-    """Eq. 13 (stochastic) or Eq. 12 (linear) at iteration k of T."""
-    t = k / max(params.iterations, 1)
+def inertia_weight(params: PSOParams, k: int | np.ndarray, u: float | np.ndarray) -> np.ndarray:
+    """Eq. 13 (stochastic) or Eq. 12 (linear) at iteration k of T; u ~ U(0, 1) gives r_b."""
+    t = np.asarray(k, dtype=np.float64) / max(params.iterations, 1)
     if params.inertia == "stochastic":
-        t *= math.exp(params.r_b * (2.0 * rng.random() - 1.0))  # Eq. 13, r_b ~ U(-r_b, r_b)
+        t = t * np.exp(params.r_b * (2.0 * np.asarray(u) - 1.0))  # Eq. 13, r_b ~ U(-r_b, r_b)
     return params.w_max - (params.w_max - params.w_min) * t  # Eq. 12 when r_b = 0
 
 
@@ -106,6 +105,39 @@ def obl_factor(params: PSOParams, shape: tuple[int, ...], rng: np.random.Generat
     np.minimum(r, 1.0, out=r)
     np.maximum(r, 0.0, out=r)
     return r
+
+
+BLOCK = 64  # iterations whose random numbers are drawn in one go
+
+
+def _draw_block(params: PSOParams, k0: int, count: int, n: int, d: int, rng: np.random.Generator):
+    """Random numbers of iterations k0 .. k0 + count - 1, always drawn in this order.
+
+    Inertia weights (Eq. 13's r_b), then r1 and r2 of Eq. 24, then Eq. 16's r for the n pbest
+    rows and gbest. Both drivers consume exactly these, so they give identical swarms.
+    """
+    w = inertia_weight(params, np.arange(k0, k0 + count), rng.random(count))
+    r12 = rng.random((count, 2, n, d))
+    if params.obl == "none":
+        ro = np.empty((count, 0, d))
+    else:
+        ro = obl_factor(params, (count, n + 1, d), rng)
+    return w, r12, ro
+
+
+@dataclass(frozen=True)
+class CompiledObjective:
+    """An objective `fn(X, data) -> (n,)` compiled with numba, and the data it reads.
+
+    Calling it is an ordinary vectorised objective; `minimise` recognises it and runs its whole
+    iteration loop compiled (same random numbers, same result, no Python per iteration).
+    """
+
+    fn: Callable
+    data: tuple
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return self.fn(x, self.data)
 
 
 @numba.njit(cache=True)
@@ -165,6 +197,21 @@ def _opposites(pbest, gbest, r, lb, ub, out):
             out[i, j] = min(max(lb[j] + ub[j] - src * r[i, j], lb[j]), ub[j])
 
 
+@numba.njit(cache=True)
+def _iterate_compiled(
+    fn, data, x, v, pbest, pbest_f, gbest, gbest_f, lb, ub, v_max, c1, c2, w, r12, ro, opp, history, k0
+):
+    """The loop body of `minimise` for a compiled objective, one block of iterations."""
+    use_obl = ro.shape[1] > 0
+    for i in range(w.shape[0]):
+        _move(x, v, pbest, gbest, w[i], r12[i], c1, c2, lb, ub, v_max)
+        _keep_better(x, fn(x, data), pbest, pbest_f, gbest, gbest_f)
+        if use_obl:
+            _opposites(pbest, gbest, ro[i], lb, ub, opp)
+            _keep_better(opp, fn(opp, data), pbest, pbest_f, gbest, gbest_f)
+        history[k0 + i] = gbest_f[0]
+
+
 def minimise(
     f: Objective,
     lb: np.ndarray,
@@ -176,7 +223,8 @@ def minimise(
     """Minimise `f` over the box [lb, ub] with the improved PSO.
 
     `init` optionally gives the initial positions, (population, d); they are clipped to the box.
-    The swarm arithmetic runs in small compiled kernels; `f` is any vectorised Python callable.
+    The swarm arithmetic runs in small compiled kernels; `f` is any vectorised Python callable,
+    or a `CompiledObjective`, for which the whole loop runs compiled with the same result.
     """
     lb = np.asarray(lb, dtype=np.float64).ravel()
     ub = np.asarray(ub, dtype=np.float64).ravel()
@@ -192,7 +240,6 @@ def minimise(
         x = np.clip(np.asarray(init, dtype=np.float64).reshape(n, d), lb, ub)
     v = v_max * rng.random((n, d))  # Eq. 19-20
     fx = np.asarray(f(x), dtype=np.float64)
-    evaluations = n
     pbest, pbest_f = x.copy(), fx.copy()
     g = int(np.argmin(pbest_f))
     gbest, gbest_f = pbest[g].copy(), pbest_f[g : g + 1].copy()  # gbest_f: a 1-element array
@@ -201,16 +248,41 @@ def minimise(
 
     use_obl = params.obl != "none"
     opp = np.empty((n + 1, d))  # opposites of the pbest rows and of gbest (last row)
-    for k in range(1, params.iterations + 1):
-        w = inertia_weight(params, k, rng)
-        _move(x, v, pbest, gbest, w, rng.random((2, n, d)), params.c1, params.c2, lb, ub, v_max)
-        _keep_better(x, np.asarray(f(x), dtype=np.float64), pbest, pbest_f, gbest, gbest_f)
-        evaluations += n
-        if use_obl:
-            _opposites(pbest, gbest, obl_factor(params, (n + 1, d), rng), lb, ub, opp)  # Eq. 16
-            # Eq. 26 on every pbest and on gbest (the last row)
-            _keep_better(opp, np.asarray(f(opp), dtype=np.float64), pbest, pbest_f, gbest, gbest_f)
-            evaluations += n + 1
-        history[k] = gbest_f[0]
+    compiled = isinstance(f, CompiledObjective)
+    for k0 in range(1, params.iterations + 1, BLOCK):
+        count = min(BLOCK, params.iterations + 1 - k0)
+        w, r12, ro = _draw_block(params, k0, count, n, d, rng)
+        if compiled:
+            _iterate_compiled(
+                f.fn,
+                f.data,
+                x,
+                v,
+                pbest,
+                pbest_f,
+                gbest,
+                gbest_f,
+                lb,
+                ub,
+                v_max,
+                params.c1,
+                params.c2,
+                w,
+                r12,
+                ro,
+                opp,
+                history,
+                k0,
+            )
+            continue
+        for i in range(count):
+            _move(x, v, pbest, gbest, w[i], r12[i], params.c1, params.c2, lb, ub, v_max)  # Eq. 24-25
+            _keep_better(x, np.asarray(f(x), dtype=np.float64), pbest, pbest_f, gbest, gbest_f)
+            if use_obl:
+                _opposites(pbest, gbest, ro[i], lb, ub, opp)  # Eq. 16
+                # Eq. 26 on every pbest and on gbest (the last row)
+                _keep_better(opp, np.asarray(f(opp), dtype=np.float64), pbest, pbest_f, gbest, gbest_f)
+            history[k0 + i] = gbest_f[0]
 
+    evaluations = n + params.iterations * (n + (n + 1 if use_obl else 0))
     return PSOResult(x=gbest, f=float(gbest_f[0]), history=history, evaluations=evaluations)

@@ -20,7 +20,7 @@ def test_stochastic_inertia_weight_eq13():
     rng = np.random.default_rng(0)
     for k in (1, 50, 100):
         lin = p.w_max - (p.w_max - p.w_min) * k / 100
-        ws = np.array([inertia_weight(p, k, rng) for _ in range(2000)])
+        ws = inertia_weight(p, np.full(2000, k), rng.random(2000))
         # w = w_max - (w_max - w_min)(k/T) e^{r_b}, r_b ~ U(-0.1, 0.1)
         lo = p.w_max - (p.w_max - p.w_min) * k / 100 * np.exp(0.1)
         hi = p.w_max - (p.w_max - p.w_min) * k / 100 * np.exp(-0.1)
@@ -30,7 +30,7 @@ def test_stochastic_inertia_weight_eq13():
         rb = np.log((p.w_max - ws) / ((p.w_max - p.w_min) * k / 100))
         assert stats.kstest(rb, stats.uniform(-0.1, 0.2).cdf).pvalue > 1e-3
     linear = dataclasses.replace(p, inertia="linear")
-    assert inertia_weight(linear, 50, rng) == pytest.approx(0.65)
+    assert inertia_weight(linear, 50, 0.123) == pytest.approx(0.65)
 
 
 def test_obl_r_is_clipped_normal():
@@ -94,3 +94,24 @@ def test_bad_parameters_named():
         PSOParams(obl="sometimes")
     with pytest.raises(ValueError, match="bounds"):
         minimise(sphere, np.ones(2), np.zeros(2), PSOParams(), np.random.default_rng(0))
+
+
+def test_compiled_objective_gives_the_same_swarm():
+    """The compiled driver and the Python driver consume the same draws: identical results."""
+    import numba
+
+    from planner.pso import CompiledObjective
+
+    @numba.njit(cache=True)
+    def shifted_sphere(x, data):
+        (centre,) = data
+        return ((x - centre) ** 2).sum(axis=1)
+
+    obj = CompiledObjective(shifted_sphere, (np.array([0.3, -0.2, 0.1]),))
+    lb, ub = -np.ones(3), np.ones(3)
+    for params in (PSOParams(iterations=150), BASIC_PSO, PSOParams(obl="plain", iterations=70)):
+        fast = minimise(obj, lb, ub, params, np.random.default_rng(11))
+        slow = minimise(lambda x: obj(x), lb, ub, params, np.random.default_rng(11))
+        assert np.array_equal(fast.x, slow.x) and np.array_equal(fast.history, slow.history)
+        assert fast.evaluations == slow.evaluations
+    assert fast.f == pytest.approx(0.0, abs=1e-6)
