@@ -137,17 +137,22 @@ def _deadline(params: SamplingParams):
     return stop
 
 
-class _TreePlanner:
-    """RRT-family planner run through OMPL's `solve` with our budget (see module doc)."""
+class _OMPLPlanner:
+    """What the OMPL-backed planners share: their parameters and the one-time OMPL import."""
 
     name = ""
-    _cls = ""
 
     def __init__(self, params: SamplingParams | None = None) -> None:
         self.params = params or SamplingParams()
 
     def warm_up(self, problem: Problem) -> None:
         _ompl()
+
+
+class _TreePlanner(_OMPLPlanner):
+    """RRT-family planner run through OMPL's `solve` with our budget (see module doc)."""
+
+    _cls = ""
 
     def plan(self, problem: Problem, rng: np.random.Generator) -> Path:
         p = self.params
@@ -184,16 +189,10 @@ class BiRRT(_TreePlanner):
     _cls = "RRTConnect"
 
 
-class PRM:
+class PRM(_OMPLPlanner):
     """PRM: OMPL's roadmap (single-threaded growth) and our seeded Dijkstra query."""
 
     name = "prm"
-
-    def __init__(self, params: SamplingParams | None = None) -> None:
-        self.params = params or SamplingParams()
-
-    def warm_up(self, problem: Problem) -> None:
-        _ompl()
 
     def plan(self, problem: Problem, rng: np.random.Generator) -> Path:
         p = self.params
