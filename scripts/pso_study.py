@@ -38,13 +38,11 @@ import json
 import math
 import multiprocessing
 import os
-import platform
 import resource
 import shlex
 import sys
 import time
 from dataclasses import dataclass
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -58,6 +56,7 @@ from planner.reference_optimisers import (
     iterations_for,
     run,
 )
+from sim.provenance import machine_info
 
 VARIANTS = ("unshifted", "shifted")
 DEFAULT_BUDGET = 2000  # evaluations per run, chosen so both variants finish in <= 15 min on 2 cores
@@ -265,30 +264,6 @@ def plot_curves(path: Path, variant: str, results: list[dict], functions, algori
     fig.tight_layout(rect=(0, 0.05, 1, 0.96))
     fig.savefig(path, dpi=100)
     plt.close(fig)
-
-
-def machine_info() -> dict:
-    cpu = platform.processor() or "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    versions = {}
-    for pkg in ("numpy", "scipy", "mealpy", "niapy", "matplotlib"):
-        try:
-            versions[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            versions[pkg] = "not installed"
-    return {
-        "nproc": os.cpu_count(),
-        "cpu": cpu,
-        "python": platform.python_version(),
-        "platform": platform.platform(),
-        "versions": versions,
-    }
 
 
 # ---------------------------------------------------------------- driver
@@ -558,7 +533,7 @@ def report(
     args, argv, t3, t4, t5, values, repro, wall_s, cpu_s, cpu_total_s, load_before, load_after, results
 ) -> str:
     algos, funcs = list(args.algorithms), list(args.functions)
-    info = machine_info()
+    info = machine_info(("numpy", "scipy", "mealpy", "niapy", "matplotlib"))
     cmd = " ".join(
         ["python scripts/pso_study.py", *(shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))]
     )

@@ -21,11 +21,11 @@ import os
 import platform
 import sys
 import time
-from importlib import metadata
 from pathlib import Path
 
 from sim.experiment import ExperimentSpec, run_experiment
 from sim.experiment_report import build_report
+from sim.provenance import cpu_model, package_versions
 
 MAPS = ("map1", "map2", "map3", "map4", "map5", "map6")
 ALGORITHMS = ("apso", "astar", "prm", "rrt", "birrt", "thetastar", "optimal")
@@ -34,25 +34,12 @@ PACKAGES = ("numpy", "scipy", "numba", "ompl", "matplotlib")
 
 
 def _machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{cpu}, {os.cpu_count()} logical CPUs, {platform.system()} {platform.release()}"
+    return f"{cpu_model()}, {os.cpu_count()} logical CPUs, {platform.system()} {platform.release()}"
 
 
 def _versions() -> str:
-    parts = [f"Python {platform.python_version()}"]
-    for name in PACKAGES:
-        try:
-            parts.append(f"{name} {metadata.version(name)}")
-        except metadata.PackageNotFoundError:
-            pass
-    return ", ".join(parts)
+    found = {k: v for k, v in package_versions(PACKAGES).items() if v != "not installed"}
+    return ", ".join([f"Python {platform.python_version()}"] + [f"{k} {v}" for k, v in found.items()])
 
 
 def main(argv: list[str] | None = None) -> int:
