@@ -17,3 +17,15 @@ def grids(draw, min_side: int = 3, max_side: int = 12, max_density: float = 0.45
     seed = draw(st.integers(0, 2**32 - 1))
     blocked = np.random.default_rng(seed).random((h, w)) < density
     return Grid(blocked)
+
+
+def block_maze(seed: int) -> Grid:
+    """A 20 x 20 map of 28 random 2 x 2 blocks (no diagonal pinches), corners kept free."""
+    rng = np.random.default_rng(seed)
+    b = np.zeros((20, 20), bool)
+    for _ in range(28):
+        x, y = rng.integers(0, 19, 2)
+        b[y : y + 2, x : x + 2] = True
+    b[:2, :2] = False
+    b[-2:, -2:] = False
+    return Grid(b)

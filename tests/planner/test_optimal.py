@@ -15,6 +15,7 @@ from planner.optimal import Optimal, ShortestLength, fastest_path, shortest_path
 from planner.problem import Path, Problem
 from planner.thetastar import ThetaStar
 from planner.visibility import convex_corners, visibility_graph
+from tests.conftest import block_maze
 from worlds.grid import Grid
 
 MODEL = MotionModel()
@@ -113,24 +114,12 @@ def test_walled_off_goal_raises_no_path():
             planner.plan(p, np.random.default_rng(0))
 
 
-def _maze(seed: int) -> Grid:
-    """A 20 x 20 map of random 2 x 2 blocks (no diagonal pinches), corners kept free."""
-    rng = np.random.default_rng(seed)
-    b = np.zeros((20, 20), bool)
-    for _ in range(28):
-        x, y = rng.integers(0, 19, 2)
-        b[y : y + 2, x : x + 2] = True
-    b[:2, :2] = False
-    b[-2:, -2:] = False
-    return Grid(b)
-
-
 @pytest.mark.parametrize("clearance", [0.0, 0.25])
 def test_no_deterministic_planner_beats_the_optimum(clearance):
     checked = 0
     for seed in range(6):
         try:
-            p = Problem.from_cells(_maze(seed), (1, 1), (20, 20), clearance)
+            p = Problem.from_cells(block_maze(seed), (1, 1), (20, 20), clearance)
             best = solve(Optimal(), p, np.random.default_rng(0)).metrics.motion_time_s
         except NoPathFound:
             continue

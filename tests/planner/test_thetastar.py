@@ -11,18 +11,8 @@ from planner.astar import AStar
 from planner.errors import NoPathFound
 from planner.problem import Problem
 from planner.thetastar import ThetaStar
+from tests.conftest import block_maze
 from worlds.grid import Grid
-
-
-def _maze(seed: int) -> Grid:
-    rng = np.random.default_rng(seed)
-    b = np.zeros((20, 20), bool)
-    for _ in range(28):
-        x, y = rng.integers(0, 19, 2)
-        b[y : y + 2, x : x + 2] = True
-    b[:2, :2] = False
-    b[-2:, -2:] = False
-    return Grid(b)
 
 
 def test_free_grid_is_one_straight_segment():
@@ -37,7 +27,7 @@ def test_valid_and_no_longer_than_astar(clearance):
     checked = 0
     for seed in range(8):
         try:
-            p = Problem.from_cells(_maze(seed), (1, 1), (20, 20), clearance)
+            p = Problem.from_cells(block_maze(seed), (1, 1), (20, 20), clearance)
             grid_path = AStar().plan(p, np.random.default_rng(0))
         except NoPathFound:
             continue
