@@ -197,7 +197,9 @@ def _opposites(pbest, gbest, r, lb, ub, out):
             out[i, j] = min(max(lb[j] + ub[j] - src * r[i, j], lb[j]), ub[j])
 
 
-@numba.njit(cache=True)
+# Not cached: numba cannot reload a cached function specialised on a dispatcher argument
+# ("underlying object has vanished"); it compiles once per process, in the planners' warm-up.
+@numba.njit(cache=False)
 def _iterate_compiled(
     fn, data, x, v, pbest, pbest_f, gbest, gbest_f, lb, ub, v_max, c1, c2, w, r12, ro, opp, history, k0
 ):

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from planner.problem import DEFAULT_CLEARANCE_M
 from sim.cli_plan import _clearance
+from sim.cli_types import number
 
 
 def _names(text: str) -> tuple[str, ...]:
@@ -23,16 +24,6 @@ def _names(text: str) -> tuple[str, ...]:
     if not names:
         raise argparse.ArgumentTypeError(f"expected a comma-separated list of names, got {text!r}")
     return names
-
-
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
 
 
 def _default_report_dir(results: str) -> Path:
@@ -58,7 +49,11 @@ def experiment(args: argparse.Namespace) -> dict:
         raise ValueError("apso experiment needs " + ", ".join(f"--{m}" for m in missing))
     spec = ExperimentSpec(args.worlds, args.algorithms, tuple(range(args.seeds)), args.clearance)
     summary = run_experiment(
-        spec, args.out, executor=args.executor, workers=args.workers, address=args.address,
+        spec,
+        args.out,
+        executor=args.executor,
+        workers=args.workers,
+        address=args.address,
         progress=not args.no_progress,
     )
     result = {"experiment": summary.to_dict()}
@@ -98,19 +93,41 @@ def register(sub) -> None:
         description=__doc__.split("\n\n")[0] + " One JSON line per run is appended to --out as it "
         "finishes; rerunning the same command resumes and never duplicates a run.",
     )
-    p.add_argument("mode", nargs="?", choices=("run", "report"), default="run",
-                   help="run the batch (default) or only report a results file")
+    p.add_argument(
+        "mode",
+        nargs="?",
+        choices=("run", "report"),
+        default="run",
+        help="run the batch (default) or only report a results file",
+    )
     p.add_argument("results", nargs="?", help="results file (report mode)")
     p.add_argument("--worlds", type=_names, metavar="A,B", help="worlds, comma-separated")
     p.add_argument("--algorithms", type=_names, metavar="A,B", help="algorithms, comma-separated")
-    p.add_argument("--seeds", type=_positive, default=20, metavar="N", help="seeds 0..N-1 (default 20)")
+    p.add_argument(
+        "--seeds",
+        type=number("seeds", int, at_least=1),
+        default=20,
+        metavar="N",
+        help="seeds 0..N-1 (default 20)",
+    )
     p.add_argument("--out", metavar="FILE", help="results file (JSON Lines), appended to")
-    p.add_argument("--executor", choices=("local", "ray"), default="local",
-                   help="local process pool (default) or Ray")
+    p.add_argument(
+        "--executor", choices=("local", "ray"), default="local", help="local process pool (default) or Ray"
+    )
     p.add_argument("--address", metavar="ADDR", help="Ray cluster address (default: start a local Ray)")
-    p.add_argument("--workers", type=_positive, metavar="N", help="parallel workers (default: CPU count)")
-    p.add_argument("--clearance", type=_clearance, default=DEFAULT_CLEARANCE_M, metavar="M",
-                   help=f"robot radius + margin in metres (default {DEFAULT_CLEARANCE_M})")
+    p.add_argument(
+        "--workers",
+        type=number("workers", int, at_least=1),
+        metavar="N",
+        help="parallel workers (default: CPU count)",
+    )
+    p.add_argument(
+        "--clearance",
+        type=_clearance,
+        default=DEFAULT_CLEARANCE_M,
+        metavar="M",
+        help=f"robot radius + margin in metres (default {DEFAULT_CLEARANCE_M})",
+    )
     p.add_argument("--report", metavar="DIR", help="write the report (Markdown, CSV, PNG) to DIR")
     p.add_argument("--no-figures", action="store_true", help="report without PNG figures")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")

@@ -7,7 +7,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,6 +14,7 @@ import numpy as np
 from planner.base import Plan, solve
 from planner.problem import DEFAULT_CLEARANCE_M, Problem
 from planner.registry import algorithm_names, make_planner
+from sim.cli_types import number
 from worlds.catalog import World, list_worlds, load_world
 
 
@@ -36,24 +36,8 @@ def _cell(text: str) -> tuple[int, int]:
     return (i, j)
 
 
-def _clearance(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"clearance must be a number, got {text!r}") from None
-    if not math.isfinite(value) or value < 0:
-        raise argparse.ArgumentTypeError(f"clearance must be a finite number >= 0, got {text!r}")
-    return value
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"seed must be an integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"seed must be >= 0, got {text!r}")
-    return value
+_clearance = number("clearance", at_least=0)
+_seed = number("seed", int, at_least=0)
 
 
 def add_plan_arguments(parser: argparse.ArgumentParser) -> None:
@@ -87,7 +71,7 @@ def add_plan_arguments(parser: argparse.ArgumentParser) -> None:
         )
     parser.add_argument(
         "--cell-size",
-        type=float,
+        type=number("cell size", above=0),
         default=None,
         metavar="M",
         help="cell size in metres for a map file (a ROS map is resampled to it, conservatively)",

@@ -7,23 +7,15 @@ ruckig trajectory's and the simulated one side by side and says where they diffe
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path as FsPath
 
 from controller.limits import RobotLimits
 from sim.cli_plan import add_plan_arguments, plan_from_args, plan_json, plan_text
+from sim.cli_types import number
 from sim.pipeline import run_path
 from sim.run_report import execution_text
 
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (value > 0) or math.isnan(value):
-        raise argparse.ArgumentTypeError(f"must be a number > 0 (or inf), got {text!r}")
-    return value
+_positive = number("acceleration limit", above=0, allow_inf=True)
 
 
 def register(sub) -> None:
