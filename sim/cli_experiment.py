@@ -83,6 +83,9 @@ def human(result: dict) -> str:
                 f"{'-' if gap is None else f'{gap:6.2f}'} %  valid {t['valid']}/{t['runs']}"
             )
         lines.append("report: " + ", ".join(rep["outputs"].values()))
+    elif "experiment" in result:
+        out = result["experiment"]["out"]
+        lines.append(f"tables and figures: apso experiment report {out} (or add --report DIR)")
     return "\n".join(lines)
 
 
