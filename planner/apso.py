@@ -103,6 +103,9 @@ def _window_fitness(P, data):
     return out
 
 
+_WARM = False  # has this process run APSO's code paths once (see APSO.warm_up)?
+
+
 class APSO:
     """The paper's A*-PSO hybrid; see the module docstring for the steps and choices."""
 
@@ -114,10 +117,13 @@ class APSO:
             self.name = name
 
     def warm_up(self, problem: Problem) -> None:
-        """Load the compiled kernels and run every code path once, outside the timed call."""
+        """Load the compiled kernels and run every code path once per process, untimed."""
+        global _WARM
         warm_up_kernels()
-        tiny = dataclasses.replace(self.params, pso=PSOParams(population=2, iterations=2))
-        APSO(tiny).plan(problem, np.random.default_rng(0))
+        if not _WARM:
+            tiny = dataclasses.replace(self.params, pso=PSOParams(population=2, iterations=2))
+            APSO(tiny).plan(problem, np.random.default_rng(0))
+            _WARM = True
 
     def key_nodes(self, problem: Problem) -> np.ndarray:
         """A* path, then both redundant-node passes: the key nodes the PSO refines (metres)."""

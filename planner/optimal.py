@@ -26,6 +26,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from planner.astar import warm_up_kernels
 from planner.errors import NoPathFound
 from planner.metrics import MotionModel
 from planner.problem import Path, Problem
@@ -150,7 +151,8 @@ class Optimal:
         self.model = model or MotionModel()
 
     def warm_up(self, problem: Problem) -> None:
-        """Compile the numba search outside the timed call."""
+        """Compile the numba search and kernels outside the timed call."""
+        warm_up_kernels()
         z = np.zeros(1, dtype=np.int64)
         _fastest_edge_path(np.array([0, 1, 1]), z, np.ones(1, dtype=np.int64), np.ones(1), np.zeros(1),
                            0, 1, 1.0, 0.2, math.pi)
@@ -163,6 +165,9 @@ class ShortestLength:
     """The shortest-length path over the same graph (ignores turns and nodes)."""
 
     name = "optimal_length"
+
+    def warm_up(self, problem: Problem) -> None:
+        warm_up_kernels()
 
     def plan(self, problem: Problem, rng: np.random.Generator) -> Path:
         return shortest_path(problem)

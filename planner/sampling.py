@@ -36,7 +36,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from planner.errors import InvalidProblem, PlannerTimedOut
+from planner.errors import InvalidProblem, PlannerTimedOut, PlanningError
 from planner.geometry import Collision
 from planner.problem import Path, Problem
 
@@ -137,6 +137,9 @@ def _deadline(params: SamplingParams):
     return stop
 
 
+_WARMED: set[type] = set()
+
+
 class _OMPLPlanner:
     """What the OMPL-backed planners share: their parameters and the one-time OMPL import."""
 
@@ -146,7 +149,16 @@ class _OMPLPlanner:
         self.params = params or SamplingParams()
 
     def warm_up(self, problem: Problem) -> None:
+        """Import OMPL and solve once per process and planner type, untimed: OMPL's first solve
+        carries one-time set-up (a few ms) that would otherwise land in Eq. 32."""
         _ompl()
+        if type(self) in _WARMED:
+            return
+        _WARMED.add(type(self))
+        try:
+            self.plan(problem, np.random.default_rng(2**63 - 1))
+        except PlanningError:
+            pass
 
 
 class _TreePlanner(_OMPLPlanner):

@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 
+from planner.astar import warm_up_kernels
 from planner.errors import NoPathFound
 from planner.problem import Path, Problem
 
@@ -30,6 +31,9 @@ class ThetaStar:
     """Any-angle A* on cell centres with exact line of sight at the clearance."""
 
     name = "thetastar"
+
+    def warm_up(self, problem: Problem) -> None:
+        warm_up_kernels()
 
     def plan(self, problem: Problem, rng: np.random.Generator) -> Path:
         grid, col = problem.grid, problem.collision

@@ -36,6 +36,7 @@ from planner.base import solve  # noqa: E402
 from planner.problem import Problem  # noqa: E402
 from planner.registry import make_planner  # noqa: E402
 from sim.pipeline import run_path  # noqa: E402
+from sim.run_report import CONTRACT_KEYS  # noqa: E402
 from worlds.catalog import load_world  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -89,18 +90,7 @@ def main(argv: list[str] | None = None) -> int:
                     "nodes": plan.path.nodes,
                     "length_m": plan.path.length_m,
                     "turn_rad": plan.path.turn_rad,
-                    **{
-                        k: e[k]
-                        for k in (
-                            "predicted_eq33_s",
-                            "predicted_trajectory_s",
-                            "simulated_s",
-                            "collisions",
-                            "max_cross_track_m",
-                            "final_position_error_m",
-                            "real_time_factor",
-                        )
-                    },
+                    **{k: e[k] for k in CONTRACT_KEYS if k != "rrd"},
                     "overhead_drives_s": e["acceleration_overhead_s"]["drives_s"],
                     "overhead_turns_s": e["acceleration_overhead_s"]["turns_s"],
                 }

@@ -118,27 +118,6 @@ def check_path(problem, waypoints: np.ndarray) -> bool:
     return bool(segments_valid_reference(problem.grid, problem.clearance_m, w[:-1], w[1:]).all())
 
 
-_WARM: set[str] = set()
-
-
-def _warm_up(task: Task, planner, problem) -> None:
-    """Plan once, untimed and discarded, the first time a process meets an algorithm.
-
-    Numba compiles (or loads from its cache) on first call; without this, the first row of
-    each worker would carry seconds of compilation in its Eq. 32 planning time.
-    """
-    from planner.base import solve
-    from planner.errors import PlanningError
-
-    if task.algorithm in _WARM:
-        return
-    _WARM.add(task.algorithm)
-    try:
-        solve(planner, problem, np.random.default_rng(2**63 - 1))
-    except PlanningError:
-        pass
-
-
 def run_task(task: Task) -> dict:
     """Plan one task and return its results row (never raises for a planning failure)."""
     from planner.base import solve
@@ -163,8 +142,7 @@ def run_task(task: Task) -> dict:
         "path": None,
         "wall_time_s": None,
     }
-    planner = make_planner(task.algorithm)
-    _warm_up(task, planner, problem)
+    planner = make_planner(task.algorithm)  # solve() warms its kernels up, untimed
     t0 = time.perf_counter()
     try:
         plan = solve(planner, problem, np.random.default_rng(task.seed))

@@ -37,6 +37,19 @@ def overhead_split(trajectory: Trajectory) -> dict:
     return {"drives_s": drive, "turns_s": turn}
 
 
+# DESIGN.md's `execution` object, in its order; extra keys follow them in the report.
+CONTRACT_KEYS = (
+    "predicted_eq33_s",
+    "predicted_trajectory_s",
+    "simulated_s",
+    "collisions",
+    "max_cross_track_m",
+    "final_position_error_m",
+    "real_time_factor",
+    "rrd",
+)
+
+
 def execution_report(
     trajectory: Trajectory,
     execution: Execution,
