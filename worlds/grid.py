@@ -93,7 +93,3 @@ class Grid:
         """(k, 2) int array of 1-indexed (i, j) of every free cell."""
         rows, cols = np.nonzero(~self.blocked)
         return np.stack([cols + 1, rows + 1], axis=1)
-
-    def with_blocked(self, blocked: np.ndarray) -> Grid:
-        """A copy with another occupancy array and the same cell size and origin."""
-        return Grid(blocked, self.cell_size_m, self.origin_m, self.source)
