@@ -16,7 +16,8 @@ the parent its workers and the multiprocessing resource tracker live on. Here:
 
       parent -> worker   ("init", target, initializer | None, init_arg), then ("run", chunk)...;
                          end of file = stop
-      worker -> parent   ("done", index, result) per item, or ("failed", index, text) and exit
+      worker -> parent   ("done", index, result) per item, or ("failed", index, text) and exit;
+                         at end of file ("stats", -1, {cpu, init and run seconds}) and exit
 
 - A worker dies with its parent: prctl(PR_SET_PDEATHSIG, SIGKILL) on Linux (checked against the
   parent's pid right after, for a parent that died first), a watchdog thread polling getppid()
@@ -25,6 +26,12 @@ the parent its workers and the multiprocessing resource tracker live on. Here:
 
 Items are handed out in order, in chunks of at most `chunksize` (smaller towards the end),
 each worker holding at most `depth` chunks; results come back in completion order.
+
+Every call leaves a `PoolStats` (`last_stats()`): per worker its start, first and last result,
+items and CPU seconds (its own `os.times`, split into the initializer and the items), and the
+parent's time blocked waiting for results, the time its consumer held the generator (e.g.
+writing rows) and its CPU seconds. `scripts/bench_experiment.py --profile` reads it to show
+what bounds a batch's speed-up.
 """
 
 from __future__ import annotations
@@ -161,26 +168,40 @@ def serve(task_fd: int, result_fd: int, parent_pid: int) -> int:
     sys.stdout.flush()
     os.dup2(2, 1)  # the parent's stdout may be one JSON object: keep worker chatter off it
     target: Callable | None = None
+    cpu0 = _cpu_s()
+    init_cpu = run_cpu = 0.0
     while True:
         message = _recv(task_fd)
         if message is None:
+            cpu = {"cpu_s": _cpu_s() - cpu0, "init_cpu_s": init_cpu, "run_cpu_s": run_cpu}
+            _send(result_fd, ("stats", -1, cpu))
             return 0
         if message[0] == "init":
             _, target, initializer, init_arg = message
             if initializer is not None:
+                c = _cpu_s()
                 try:
                     initializer(init_arg)
                 except Exception:
                     _send(result_fd, ("failed", -1, _describe_exception()))
                     return 1
+                init_cpu += _cpu_s() - c
             continue
         for index, item in message[1]:
+            c = _cpu_s()
             try:
                 result = target(item)
             except Exception:
                 _send(result_fd, ("failed", index, _describe_exception()))
                 return 1
+            run_cpu += _cpu_s() - c
             _send(result_fd, ("done", index, result))
+
+
+def _cpu_s() -> float:
+    """This process's CPU seconds (user + system) so far."""
+    t = os.times()
+    return t.user + t.system
 
 
 def _describe_exception() -> str:
@@ -205,6 +226,37 @@ class _Worker:
 
     def parent_fds(self) -> list[int]:
         return [self.task_fd, self.result_fd]
+
+
+@dataclass
+class PoolStats:
+    """What one `run_pool` call measured; times [s] from its start, CPU [s] per process."""
+
+    start_method: str = ""
+    workers: int = 0
+    wall_s: float = 0.0  # the whole call, until every worker is reaped
+    parent_init_s: float = 0.0  # the initializer run in the parent before forking (fork only)
+    started_s: list = field(default_factory=list)  # per worker: when it was started
+    first_result_s: list = field(default_factory=list)  # per worker: its first result (None: none)
+    last_result_s: list = field(default_factory=list)  # per worker: its last result
+    items: list = field(default_factory=list)  # per worker: items it returned
+    cpu_s: list = field(default_factory=list)  # per worker: its own CPU from the first message on
+    init_cpu_s: list = field(default_factory=list)  # per worker: of which the initializer (spawn)
+    run_cpu_s: list = field(default_factory=list)  # per worker: of which inside `target`
+    parent_wait_s: float = 0.0  # the parent blocked in select, waiting for a result
+    parent_consumer_s: float = 0.0  # the caller held the generator (between a yield and the next)
+    parent_cpu_s: float = 0.0  # the parent's CPU during the call
+
+    def to_dict(self) -> dict:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+_LAST_STATS: list[PoolStats] = []
+
+
+def last_stats() -> PoolStats | None:
+    """The statistics of the latest `run_pool` call of this process that finished (None: none)."""
+    return _LAST_STATS[-1] if _LAST_STATS else None
 
 
 def _python_path() -> str:
@@ -302,14 +354,24 @@ def run_pool(
     if workers < 1 or chunksize < 1 or depth < 1:
         raise ValueError(f"workers, chunksize and depth must be >= 1, got {workers}, {chunksize}, {depth}")
     method = start_method(start)
+    t0, cpu0 = time.perf_counter(), time.process_time()
+    stats = PoolStats(start_method=method, workers=min(workers, len(items)))
     if method == "fork" and initializer is not None:
         initializer(init_arg)
+    stats.parent_init_s = time.perf_counter() - t0
     pending = _Chunks(items, chunksize, workers)
     pool: list[_Worker] = []
+
+    def died(w: _Worker) -> WorkerError:
+        _reap(w, 1.0)
+        what = label(items[min(w.running)]) if w.running else "between tasks"
+        return WorkerError(f"worker pid {w.pid} died ({w.exit_status}) while running {what}")
+
     sel = selectors.DefaultSelector()
     clean = False
     try:
         for _ in range(min(workers, len(items))):
+            stats.started_s.append(time.perf_counter() - t0)
             if method == "fork":
                 inherited = [*close_in_child, sel.fileno()] + [fd for w in pool for fd in w.parent_fds()]
                 w = _start_fork(inherited)
@@ -320,24 +382,29 @@ def run_pool(
             pool.append(w)
             sel.register(w.result_fd, selectors.EVENT_READ, w)
         for w in pool:  # one chunk each first, so no started worker is left without work...
-            _feed(w, pending, 1)
+            _feed(w, pending, 1, died)
         for w in pool:  # ...then up to `depth`
-            _feed(w, pending, depth)
+            _feed(w, pending, depth, died)
         for w in pool:
             if not w.chunks:  # a safety net: the first pass gives every started worker a chunk
                 _stop_feeding(w)
+        n = len(pool)
+        stats.first_result_s, stats.last_result_s, stats.items = [None] * n, [None] * n, [0] * n
+        stats.cpu_s, stats.init_cpu_s, stats.run_cpu_s = [None] * n, [None] * n, [None] * n
+        slot = {w.pid: k for k, w in enumerate(pool)}
         busy = len(pool)
         while busy:
-            for event, _ in sel.select():
+            tw = time.perf_counter()
+            events = sel.select()
+            stats.parent_wait_s += time.perf_counter() - tw
+            for event, _ in events:
                 w: _Worker = event.data
                 chunk = os.read(w.result_fd, 1 << 16)
                 if not chunk:
                     sel.unregister(w.result_fd)
                     busy -= 1
                     if w.running or pending:
-                        _reap(w, 1.0)
-                        what = label(items[min(w.running)]) if w.running else "between tasks"
-                        raise WorkerError(f"worker pid {w.pid} died ({w.exit_status}) while running {what}")
+                        raise died(w)
                     continue
                 w.buffer += chunk
                 for message in _messages(w):
@@ -345,15 +412,28 @@ def run_pool(
                         _, index, text = message
                         where = "while starting" if index < 0 else f"on {label(items[index])}"
                         raise WorkerError(f"worker pid {w.pid} failed {where}: {text}")
+                    k = slot[w.pid]
+                    if message[0] == "stats":
+                        cpu = message[2]
+                        stats.cpu_s[k], stats.init_cpu_s[k] = cpu["cpu_s"], cpu["init_cpu_s"]
+                        stats.run_cpu_s[k] = cpu["run_cpu_s"]
+                        continue
                     _, index, result = message
+                    now = time.perf_counter() - t0
+                    if stats.first_result_s[k] is None:
+                        stats.first_result_s[k] = now
+                    stats.last_result_s[k] = now
+                    stats.items[k] += 1
                     w.running.discard(index)
                     w.chunks[0] -= 1
                     if w.chunks[0] == 0:
                         w.chunks.popleft()
-                        _feed(w, pending, depth)
+                        _feed(w, pending, depth, died)
                         if not w.chunks:
                             _stop_feeding(w)
+                    ty = time.perf_counter()
                     yield result
+                    stats.parent_consumer_s += time.perf_counter() - ty
         clean = True
     finally:
         sel.close()
@@ -371,6 +451,9 @@ def run_pool(
                     pass
         for w in pool:
             _reap(w, STOP_GRACE_S)
+        stats.wall_s = time.perf_counter() - t0
+        stats.parent_cpu_s = time.process_time() - cpu0
+        _LAST_STATS[:] = [stats]
 
 
 class _Chunks:
@@ -391,13 +474,16 @@ class _Chunks:
         return [(k, self._items[k]) for k in range(start, start + n)]
 
 
-def _feed(w: _Worker, pending: _Chunks, depth: int) -> None:
+def _feed(w: _Worker, pending: _Chunks, depth: int, died: Callable[[_Worker], WorkerError]) -> None:
+    """Hand `w` chunks until it holds `depth`; a worker found dead (its task pipe closed) is
+    reported by `died` as dying while running the oldest item it holds, as when its result
+    pipe closes first (which of the two the parent meets first is a race)."""
     while pending and len(w.chunks) < depth:
         chunk = pending.popleft()
         try:
             _send(w.task_fd, ("run", chunk))
         except BrokenPipeError:
-            raise WorkerError(f"worker pid {w.pid} is gone (its task pipe is closed)") from None
+            raise died(w) from None
         w.chunks.append(len(chunk))
         w.running.update(k for k, _ in chunk)
 

@@ -39,3 +39,11 @@ def die_on_two(x: int) -> int:
 def nap(x: int) -> int:
     time.sleep(30)
     return x
+
+
+def spin(x: int) -> int:
+    """Burn about 20 ms of CPU (the pool's statistics must see it in the workers)."""
+    end = time.process_time() + 0.02
+    while time.process_time() < end:
+        pass
+    return x

@@ -119,3 +119,25 @@ def test_a_spawned_pool_with_as_many_items_as_workers_ends():
         results = list(run_pool(list(range(n)), targets.square, n, start="spawn"))
     assert sorted(r[0] for r in results) == [x * x for x in range(n)]
     assert children_of(os.getpid()) == []
+
+
+@pytest.mark.parametrize("start", ["fork", "spawn"])
+def test_the_pool_reports_where_its_time_went(start):
+    """`last_stats`: every item counted once on the worker that ran it, the workers' CPU inside
+    `target` (20 ms an item) within their own CPU, and the parent's share measured."""
+    from sim.batch.local_pool import last_stats
+
+    n = 12
+    with deadline(60, f"{n} items on 2 {start}ed workers"):
+        for _ in run_pool(list(range(n)), targets.spin, 2, chunksize=2, start=start):
+            time.sleep(0.005)  # the consumer holds the generator: counted as the parent's
+    st = last_stats()
+    assert st is not None and st.start_method == start and st.workers == 2
+    assert sum(st.items) == n and all(k > 0 for k in st.items)
+    assert all(r >= 0.02 * k * 0.9 for r, k in zip(st.run_cpu_s, st.items, strict=True))
+    assert all(r <= c + 1e-9 for r, c in zip(st.run_cpu_s, st.cpu_s, strict=True))
+    assert all(0 <= s <= f <= e <= st.wall_s for s, f, e in
+               zip(st.started_s, st.first_result_s, st.last_result_s, strict=True))
+    assert st.parent_consumer_s >= 0.005 * n * 0.9
+    assert 0 <= st.parent_wait_s <= st.wall_s and st.parent_cpu_s >= 0
+    assert set(st.to_dict()) >= {"items", "cpu_s", "parent_wait_s"}
