@@ -9,13 +9,18 @@ kernel (`problem.collision`) for both validity tests, never its own sampled reso
 
 Scale (documented, per call): the maps run from the paper's 20 x 20 to ROS maps of millions
 of cells, so nothing is a fixed number of cells. The RRT extension step (OMPL's `range`) is
-`range_fraction` of the map's diagonal: 0.07 gives 1.98 cells on a 20 x 20 map (the 2 cells
-used before) and 40 cells on 400 x 400. With `cap_at_free_run` the step is at most the mean
-free run of the grid (the mean length of the free stretches of its rows and columns,
-`mean_free_run_m`: 2.5 to 6.2 cells on the paper maps, so their step stays 1.98 cells; ~6 on
-a 400 x 400 warehouse). It is off by default: on a warehouse cluttered with 5 % single-cell
-pallets a 40-cell step almost always hits one (RRT 1 of 5 seeds within 10 s, 3 of 5 with the
-cap, under load), but on an uncluttered one the short step makes RRT miss its 5 s budget.
+`range_fraction` of the map's diagonal, 0.07 (1.98 cells on a 20 x 20 map, the 2 cells used
+before; 40 cells on 400 x 400), but at most `free_run_fraction` (0.5) of the grid's mean free
+run (`mean_free_run_m`: the mean length of the free stretches of its rows and columns, how far
+a straight step gets before it meets an obstacle), and that cap never below `min_range_cells`
+(2, the paper's step). OMPL's RRT tries one step toward each sample and drops it whole when
+the motion is invalid, so on a floor cluttered with one-cell pallets a 40-cell step almost
+always fails: on dense 400 x 400 warehouses (35 % blocked) RRT found 1 path in 5 seeds and
+RRT-Connect 1 in 5 within 10 s. Half the free run, 2.7-4.1 cells there, solved every seed
+tried on both floors in 0.02-2.8 s of CPU; the whole free run (5.4-8.2 cells) still left one
+dense map unsolved after 14 s of CPU. On the six paper maps the cap (2-3.1 cells) is above
+1.98 cells, so their step, and every path of Table 6, is unchanged. OMPL's own validity
+resolution (`setStateValidityCheckingResolution`) is unused: every motion is the exact test.
 The budgets grow with the free area F (free cells):
 RRT and RRT-Connect stop at the first exact solution, or after max(`max_iterations`,
 `iterations_per_free_cell` x F) planner iterations, or after `time_limit_s` of wall time,
@@ -70,7 +75,8 @@ class SamplingParams:
     time_limit_s: float = 10.0  # wall-time cap per plan call [s]
     range_fraction: float = 0.07  # RRT / RRT-Connect extension step, share of the map diagonal
     range_cells: float | None = None  # the step in cells instead, when given
-    cap_at_free_run: bool = False  # the step at most the mean free run (`mean_free_run_m`)
+    free_run_fraction: float | None = 0.5  # the step at most this share of the mean free run ...
+    min_range_cells: float = 2.0  # ... but that cap never below this many cells (None: no cap)
     max_iterations: int = 50_000  # RRT / RRT-Connect iterations, at least ...
     iterations_per_free_cell: float = 50.0  # ... and this many per free cell
     goal_bias: float = 0.05  # RRT only (OMPL's default)
@@ -86,8 +92,12 @@ class SamplingParams:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise InvalidProblem(f"{name} must be a positive number, got {v!r}")
-        if self.range_cells is not None and not (math.isfinite(self.range_cells) and self.range_cells > 0):
-            raise InvalidProblem(f"range_cells must be a positive number, got {self.range_cells!r}")
+        for name in ("range_cells", "free_run_fraction"):
+            v = getattr(self, name)
+            if v is not None and not (math.isfinite(v) and v > 0):
+                raise InvalidProblem(f"{name} must be a positive number, got {v!r}")
+        if not (math.isfinite(self.min_range_cells) and self.min_range_cells >= 0):
+            raise InvalidProblem(f"min_range_cells must be a number >= 0, got {self.min_range_cells!r}")
         for name in ("max_iterations", "milestones", "max_milestones", "query_neighbours"):
             if getattr(self, name) < 1:
                 raise InvalidProblem(f"{name} must be >= 1, got {getattr(self, name)!r}")
@@ -116,8 +126,10 @@ class Budget:
             range_m = params.range_cells * grid.cell_size_m
         else:
             range_m = params.range_fraction * math.hypot(*grid.size_m)
-            if params.cap_at_free_run:
-                range_m = min(range_m, mean_free_run_m(grid))
+            if params.free_run_fraction is not None:
+                floor_m = params.min_range_cells * grid.cell_size_m
+                cap = max(params.free_run_fraction * mean_free_run_m(grid), floor_m)
+                range_m = min(range_m, cap)
         return cls(
             range_m=range_m,
             iterations=max(params.max_iterations, round(params.iterations_per_free_cell * free)),
@@ -188,9 +200,9 @@ class _Space:
         self.og.PathSimplifier(self.si).simplifyMax(path)
 
 
-def _deadline(iterations: int, time_limit_s: float):
-    """A termination callable: the iteration cap or the wall-time cap, whichever comes first."""
-    t_end = time.perf_counter() + time_limit_s
+def _deadline(iterations: int, t_end: float):
+    """A termination callable: the iteration cap or the wall clock past `t_end`
+    (`time.perf_counter`), whichever comes first."""
     count = [0]
 
     def stop() -> bool:
@@ -249,6 +261,7 @@ class _TreePlanner(_OMPLPlanner):
 
     def plan(self, problem: Problem, rng: np.random.Generator) -> Path:
         p = self.params
+        t_end = time.perf_counter() + p.time_limit_s  # the budget covers the set-up too
         same = _same_point(problem)
         if same is not None:
             return same
@@ -260,7 +273,7 @@ class _TreePlanner(_OMPLPlanner):
             planner.setGoalBias(p.goal_bias)
         planner.setProblemDefinition(sp.pdef)
         planner.setup()
-        stop = _deadline(budget.iterations, p.time_limit_s)
+        stop = _deadline(budget.iterations, t_end)
         status = planner.solve(sp.ob.PlannerTerminationCondition(stop))
         if not sp.pdef.hasExactSolution():
             raise PlannerTimedOut(
@@ -294,13 +307,13 @@ class PRM(_OMPLPlanner):
 
     def plan(self, problem: Problem, rng: np.random.Generator) -> Path:
         p = self.params
+        t_end = time.perf_counter() + p.time_limit_s  # the budget covers the set-up too
         col = problem.collision
         budget = Budget.of(p, problem)
         sp = _Space(problem, _seed_from(rng))
         prm = sp.og.PRM(sp.si)
         prm.setProblemDefinition(sp.pdef)
         prm.setup()
-        t_end = time.perf_counter() + p.time_limit_s
         start, goal = np.array(problem.start), np.array(problem.goal)
         if col.segment_valid(start, goal):  # also start = goal: the two-node path
             return Path(np.array([start, goal]))
@@ -345,9 +358,7 @@ class PRM(_OMPLPlanner):
         # Vertices n and n+1 are start and goal, each joined to its nearest visible milestones.
         all_pts = np.vstack([pts, start, goal])
         for v, q in ((n, start), (n + 1, goal)):
-            order = np.argsort(np.hypot(*(pts - q).T), kind="stable")
-            ok = col.segments_valid(np.tile(q, (len(order), 1)), pts[order])
-            near = order[ok][: self.params.query_neighbours]
+            near = _nearest_visible(col, q, pts, self.params.query_neighbours)
             rows.extend([v] * len(near))
             cols.extend(near.tolist())
         if not rows:
@@ -362,3 +373,24 @@ class PRM(_OMPLPlanner):
         while nodes[-1] != n:
             nodes.append(int(pred[nodes[-1]]))
         return all_pts[nodes[::-1]]
+
+
+def _nearest_visible(col: Collision, q: np.ndarray, pts: np.ndarray, k: int) -> np.ndarray:
+    """Indices of the `k` points nearest to `q` (stable order by distance) that `q` sees.
+
+    The same answer as testing every point and keeping the first `k` visible ones, but the
+    segments are tested in growing batches from the nearest on and stop once `k` are found:
+    on a roadmap of 10^4 milestones most far segments are never tested (each costs its length
+    in cell reads)."""
+    order = np.argsort(np.hypot(*(pts - q).T), kind="stable")
+    found: list[np.ndarray] = []
+    count, lo, batch = 0, 0, max(4 * k, 16)
+    while lo < len(order) and count < k:
+        idx = order[lo : lo + batch]
+        ok = col.segments_valid(np.tile(q, (len(idx), 1)), pts[idx])
+        found.append(idx[ok])
+        count += int(ok.sum())
+        lo, batch = lo + len(idx), 2 * batch
+    if not found:
+        return order[:0]
+    return np.concatenate(found)[:k]

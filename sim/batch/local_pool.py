@@ -28,7 +28,7 @@ Items are handed out in order, in chunks of at most `chunksize` (smaller towards
 each worker holding at most `depth` chunks; results come back in completion order.
 
 Every call leaves a `PoolStats` (`last_stats()`): per worker its start, first and last result,
-items and CPU seconds (its own `os.times`, split into the initializer and the items), and the
+items and CPU seconds (its own `time.process_time`, split into the initializer and the items), and the
 parent's time blocked waiting for results, the time its consumer held the generator (e.g.
 writing rows) and its CPU seconds. `scripts/bench_experiment.py --profile` reads it to show
 what bounds a batch's speed-up.
@@ -199,9 +199,9 @@ def serve(task_fd: int, result_fd: int, parent_pid: int) -> int:
 
 
 def _cpu_s() -> float:
-    """This process's CPU seconds (user + system) so far."""
-    t = os.times()
-    return t.user + t.system
+    """This process's CPU seconds (user + system) so far, at nanosecond resolution
+    (`os.times` counts 10 ms ticks, as long as many items)."""
+    return time.process_time()
 
 
 def _describe_exception() -> str:

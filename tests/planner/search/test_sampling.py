@@ -88,15 +88,29 @@ def test_range_and_budgets_grow_with_the_map():
     assert (small.iterations, small.milestones, small.max_milestones) == (50_000, 150, 1500)
     g = random_warehouse(400, 400, np.random.default_rng(0))
     cells = far_apart_cells(g, np.random.default_rng(0))
-    big = Budget.of(SamplingParams(), Problem.from_cells(g, *cells, 0.25))
+    problem = Problem.from_cells(g, *cells, 0.25)
+    big = Budget.of(SamplingParams(), problem)
     free = 400 * 400 - g.blocked_cells
-    assert big.range_m == pytest.approx(0.07 * np.hypot(400, 400))  # 39.6 cells
-    capped = Budget.of(SamplingParams(cap_at_free_run=True), Problem.from_cells(g, *cells, 0.25))
-    assert capped.range_m == pytest.approx(mean_free_run_m(g)) and 3 < capped.range_m < big.range_m
+    # 0.07 of the diagonal (39.6 cells) capped at half the mean free run (3.8 cells here)
+    assert big.range_m == pytest.approx(0.5 * mean_free_run_m(g)) and 3 < big.range_m < 5
+    uncapped = Budget.of(SamplingParams(free_run_fraction=None), problem)
+    assert uncapped.range_m == pytest.approx(0.07 * np.hypot(400, 400))
+    floored = Budget.of(SamplingParams(min_range_cells=10.0), problem)
+    assert floored.range_m == pytest.approx(10.0)
     assert big.iterations == round(50 * free) and big.milestones == round(0.01 * free)
     assert big.max_milestones == free
     fixed = Budget.of(SamplingParams(range_cells=2.0), PROBLEM)
     assert fixed.range_m == 2.0
+
+
+def test_the_paper_maps_keep_their_step():
+    """Table 6 stays bit for bit: on the six paper maps half the mean free run (>= 1.23 cells)
+    is floored at 2 cells, above 0.07 of the diagonal (1.98 cells), so the step is unchanged."""
+    from worlds.catalog import list_worlds
+
+    for world in list_worlds():
+        p = Problem.from_cells(world.grid, world.start_cell, world.goal_cell, 0.25)
+        assert Budget.of(SamplingParams(), p).range_m == 0.07 * np.hypot(20, 20)
 
 
 def test_paper_range_stays_near_two_cells():
