@@ -16,14 +16,16 @@ Prints one JSON object with one key per section run (all sections unless `--only
 - `scen_rows`: thetastar, optimal and apso on the 10 longest rows of
   warehouse-20-40-10-2-2-random-1.scen at the clearance: median and max per algorithm, and the
   path lengths;
-- `sampling_large`: rrt, birrt and prm on `--maps` random 400 x 400 warehouses
-  (`worlds.generate.random_warehouse`, map k from seed k, planner seed k): success rate,
-  median and max time of all calls, and how many succeeded within 2 s;
+- `sampling_large`: rrt, birrt and prm on `--maps` random 400 x 400 warehouses per floor
+  (`worlds.generate.random_warehouse`, map k from seed k, planner seed k; floors `default`,
+  ~30 % blocked, and `dense`, ~33-35 % with 5 % pallets): the share solved within the
+  budget against the 95 % target, wall and CPU time per call;
 - `sampling_paper`: rrt, birrt and prm on the six paper maps: median nodes and motion time
   over `--seeds` seeds;
 - `fine_maps`: `--fine-algorithms` on the fine ROS maps (`--fine-maps`: Nav2's warehouse and
   depot, turtlebot3, aws at 0.02 and 0.05 m), `--pairs` far-apart pairs x `--fine-seeds`
-  seeds: times and every planner's cost gap to `optimal` per pair (see `fine_maps_section`).
+  seeds: times and every planner's cost gap to `optimal` per pair (see `fine_maps_section`);
+  `sim.reports.finemaps` turns this section into docs/results/fine_maps.md.
 
 Kernels are compiled (or loaded from numba's cache) and every planner warmed up before timing;
 each figure is the wall time of the planner call alone, as `planning_time_s` reports it.
@@ -47,8 +49,9 @@ from planner.errors import PlanningError
 from planner.problem import Problem
 from planner.registry import make_planner
 from planner.search.astar import AStar, grid_path, move_table, warm_up_kernels
+from planner.search.sampling import SamplingParams
 from worlds.catalog import list_worlds, load_world
-from worlds.generate import far_apart_cells, random_warehouse
+from worlds.generate import WarehouseParams, far_apart_cells, random_warehouse
 from worlds.movingai import load_movingai_map, load_scenarios
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -62,7 +65,7 @@ FINE_MAPS = {  # name: (yaml, cell size [m]; None keeps the image resolution)
     "aws_0.02": (AWS, None),
     "aws_0.05": (AWS, 0.05),
 }
-FINE_ALGORITHMS = ("astar", "thetastar", "optimal", "apso")
+FINE_ALGORITHMS = ("astar", "thetastar", "optimal", "apso", "rrt", "birrt", "prm")
 SECTIONS = (
     "paper", "astar_large", "astar_aws", "scen_rows", "sampling_large", "sampling_paper", "fine_maps",
 )
@@ -158,33 +161,65 @@ def scen_rows_section(args, n_rows: int = 10) -> dict:
     return out
 
 
-def sampling_large_section(args, size: int = 400, within_s: float = 2.0) -> dict:
-    warm = list_worlds()[0]
-    warm_problem = Problem.from_cells(warm.grid, warm.start_cell, warm.goal_cell, args.clearance)
-    problems = []
-    for k in range(args.maps):
-        grid = random_warehouse(size, size, np.random.default_rng(k))
-        start, goal = far_apart_cells(grid, np.random.default_rng(k), args.clearance)
-        problems.append(Problem.from_cells(grid, start, goal, args.clearance))
-    out: dict = {"size": [size, size], "maps": args.maps, "clearance_m": args.clearance}
-    for name in SAMPLING:
-        make_planner(name).warm_up(warm_problem)
-        times, ok = [], []
-        for k, problem in enumerate(problems):
-            planner = make_planner(name)
-            t0 = time.perf_counter()
-            try:
-                path = planner.plan(problem, np.random.default_rng(k))
-                ok.append(bool(problem.collision.path_valid(path.waypoints)))
-            except PlanningError:
-                ok.append(False)
-            times.append(time.perf_counter() - t0)
-        t = np.asarray(times)
-        out[name] = {
-            "success_rate": round(float(np.mean(ok)), 3),
-            f"success_within_{within_s:g}s": int(np.sum(np.asarray(ok) & (t <= within_s))),
-            **med_max(times),
-        }
+SAMPLING_FLOORS = {  # floor name: the random warehouse's layout
+    "default": WarehouseParams(),  # ~30 % blocked
+    "dense": WarehouseParams(clutter=0.05),  # 5 % of the free cells one-cell pallets: ~33-35 % blocked
+}
+SAMPLING_TARGET = 0.95  # issue 17: a path in >= 95 % of the seeds, each within its budget
+
+
+def sampling_large_section(args, size: int = 400) -> dict:
+    """rrt, birrt and prm on `--maps` random `size` x `size` warehouses per floor of
+    `--sampling-floors` (map k from seed k, its far-apart pair from seed k, planner seed k), at
+    their default `SamplingParams`: per planner the share of seeds solved within the wall-time
+    budget (the issue's measure), wall and CPU time (`time.process_time`, which a shared
+    machine disturbs less) per call, and the share solved within the budget in CPU time.
+    `--sampling-time-limit` runs them with a longer wall budget, to see on a loaded machine
+    the CPU each seed needs; the shares still count against the planners' own budget."""
+    budget = SamplingParams().time_limit_s
+    params = SamplingParams(time_limit_s=args.sampling_time_limit or budget)
+    out: dict = {"size": [size, size], "maps": args.maps, "clearance_m": args.clearance,
+                 "time_limit_s": budget, "run_time_limit_s": params.time_limit_s,
+                 "target_share": SAMPLING_TARGET}
+    for floor in args.sampling_floors.split(","):
+        problems, share = [], []
+        for k in range(args.maps):
+            grid = random_warehouse(size, size, np.random.default_rng(k), SAMPLING_FLOORS[floor])
+            start, goal = far_apart_cells(grid, np.random.default_rng(k), args.clearance)
+            problems.append(Problem.from_cells(grid, start, goal, args.clearance))
+            share.append(grid.blocked_cells / (size * size))
+        row: dict = {"blocked_share": [round(b, 4) for b in share]}
+        for name in SAMPLING:
+            make_planner(name).warm_up(problems[0])  # an internal problem, never this one
+            times, cpu, ok = [], [], []
+            for k, problem in enumerate(problems):
+                planner = type(make_planner(name))(params)
+                t0, c0 = time.perf_counter(), time.process_time()
+                try:
+                    path = planner.plan(problem, np.random.default_rng(k))
+                    ok.append(bool(problem.collision.path_valid(path.waypoints)))
+                except PlanningError:
+                    ok.append(False)
+                times.append(time.perf_counter() - t0)
+                cpu.append(time.process_time() - c0)
+            t, good = np.asarray(times), np.asarray(ok)
+            within = float(np.mean(good & (t <= budget)))
+            row[name] = {
+                "success_rate": round(float(np.mean(good)), 3),
+                "success_within_budget": round(within, 3),
+                "target_met": within >= SAMPLING_TARGET,
+                # what a quiet machine would see: the CPU each call used within the budget
+                "success_within_budget_cpu": round(float(np.mean(good & (np.asarray(cpu) <= budget))), 3),
+                "solved": [bool(v) for v in good],
+                "wall_s": [round(v, 3) for v in times],
+                "cpu_s": [round(v, 3) for v in cpu],
+                **med_max(times),
+                "cpu_median_ms": round(float(np.median(cpu)) * 1000, 3),
+                "cpu_max_ms": round(float(np.max(cpu)) * 1000, 3),
+                "load_1min": round(os.getloadavg()[0], 2),
+            }
+            print(json.dumps({floor: {name: row[name]}}), file=sys.stderr, flush=True)
+        out[floor] = row
     return out
 
 
@@ -217,7 +252,9 @@ def fine_maps_section(args) -> dict:
     pairs (`far_apart_cells`, pair k from seed k) x `--fine-seeds` planner seeds. Per map and
     planner: the median over pairs of each pair's median time, and the max; per pair the median
     cost (Eq. 33 / the problem's objective) and, for every planner but `optimal`, its gap to
-    `optimal`'s cost on that pair in per cent."""
+    `optimal`'s cost on that pair in per cent. A planner that gives up (a sampling planner out
+    of its budget) counts as a miss: `pair_solved` says how many runs of each pair found a
+    path, and its costs and gaps come from those runs (None when none did)."""
     out: dict = {
         "clearance_m": args.clearance, "pairs": args.pairs, "seeds": args.fine_seeds,
         "once": [a for a in args.once.split(",") if a],
@@ -232,30 +269,44 @@ def fine_maps_section(args) -> dict:
         row: dict = {"size": [grid.width, grid.height], "cell_size_m": grid.cell_size_m}
         costs: dict = {}
         for alg in args.fine_algorithms.split(","):
-            pair_times, pair_costs = [], []
+            pair_times, pair_costs, pair_solved = [], [], []
             once = alg in args.once.split(",")
+            runs = 1 if once else args.fine_seeds
             for problem in problems:
                 ts, cs = [], []
-                for seed in range(1 if once else args.fine_seeds):
-                    plan = solve(make_planner(alg), problem, np.random.default_rng(seed))
+                for seed in range(runs):
+                    t0 = time.perf_counter()
+                    try:
+                        plan = solve(make_planner(alg), problem, np.random.default_rng(seed))
+                    except PlanningError:  # a sampling planner out of budget: a miss, not a crash
+                        ts.append(time.perf_counter() - t0)
+                        continue
                     ts.append(plan.metrics.planning_time_s)
                     cs.append(problem.cost_s(plan.path))
                 pair_times.append(float(np.median(ts)))
-                pair_costs.append(float(np.median(cs)))
+                pair_costs.append(float(np.median(cs)) if cs else None)
+                pair_solved.append(len(cs))
             costs[alg] = pair_costs
             row[alg] = {
                 "median_s": round(float(np.median(pair_times)), 4),
                 "max_s": round(float(np.max(pair_times)), 4),
                 "pair_median_s": [round(t, 4) for t in pair_times],
-                "pair_cost_s": [round(c, 6) for c in pair_costs],
+                "pair_cost_s": [None if c is None else round(c, 6) for c in pair_costs],
+                "runs_per_pair": runs,
+                "pair_solved": pair_solved,
             }
+            if alg in SAMPLING:
+                row[alg]["time_limit_s"] = SamplingParams().time_limit_s
         if "optimal" in costs:
             for alg, cs in costs.items():
                 if alg != "optimal":
-                    gaps = [100 * (c / o - 1) for c, o in zip(cs, costs["optimal"], strict=True)]
-                    row[alg]["gap_pct"] = [round(v, 4) for v in gaps]
-                    row[alg]["median_gap_pct"] = round(float(np.median(gaps)), 4)
-                    row[alg]["max_gap_pct"] = round(float(np.max(gaps)), 4)
+                    gaps = [None if c is None or o is None else 100 * (c / o - 1)
+                            for c, o in zip(cs, costs["optimal"], strict=True)]
+                    known = [g for g in gaps if g is not None]
+                    row[alg]["gap_pct"] = [None if g is None else round(g, 4) for g in gaps]
+                    row[alg]["median_gap_pct"] = round(float(np.median(known)), 4) if known else None
+                    row[alg]["max_gap_pct"] = round(float(np.max(known)), 4) if known else None
+        row["load_1min"] = round(os.getloadavg()[0], 2)
         out[name] = row
         print(json.dumps({name: row}), file=sys.stderr, flush=True)
     return out
@@ -268,7 +319,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--algorithms", default="astar,apso")
     parser.add_argument("--clearance", type=float, default=0.25)
     parser.add_argument("--large-rows", type=int, default=50, help="scenario rows timed on the large map")
-    parser.add_argument("--maps", type=int, default=10, help="random 400 x 400 maps for sampling_large")
+    parser.add_argument("--maps", type=int, default=10, help="400 x 400 maps per floor (sampling_large)")
+    parser.add_argument("--sampling-time-limit", type=float, default=None,
+                        help="run sampling_large with this wall budget [s] (default: the planners' own; "
+                        "a shared machine's load makes wall time run out first)")
+    parser.add_argument("--sampling-floors", default=",".join(SAMPLING_FLOORS), help="default,dense")
     parser.add_argument("--fine-maps", default=",".join(FINE_MAPS), help=f"of {', '.join(FINE_MAPS)}")
     parser.add_argument("--fine-algorithms", default=",".join(FINE_ALGORITHMS))
     parser.add_argument("--pairs", type=int, default=4, help="far-apart pairs per fine map")
