@@ -1,0 +1,43 @@
+"""Write docs/results/fine_maps.md (+ fine_maps.json) from `bench_planner.py --only fine_maps` JSON.
+
+    nice -n 10 python scripts/bench_planner.py --only fine_maps --once astar,thetastar,optimal \\
+        > /tmp/fine.json
+    python scripts/fine_maps_report.py /tmp/fine.json [--out docs/results] [--command "..."]
+
+The input is the bench's whole JSON document (or its `fine_maps` section); `-` reads stdin.
+Bad input is one line on stderr and exit status 2, with nothing written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from sim.outfile import OutputError
+from sim.reports.finemaps import FineMapsError, write
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_COMMAND = ("python scripts/bench_planner.py --only fine_maps --once astar,thetastar,optimal")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("json", help="bench_planner.py output (a file, or - for stdin)")
+    ap.add_argument("--out", default=str(ROOT / "docs" / "results"), help="folder of the two files")
+    ap.add_argument("--command", default=DEFAULT_COMMAND, help="the bench command, quoted in the report")
+    args = ap.parse_args(argv)
+    try:
+        text = sys.stdin.read() if args.json == "-" else Path(args.json).read_text(encoding="utf-8")
+        doc = json.loads(text)
+        md, js = write(doc, args.out, args.command)
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, FineMapsError, OutputError) as exc:
+        print(f"fine_maps_report: {args.json}: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {md} and {js}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
