@@ -72,6 +72,11 @@ def test_ompl_prints_nothing(capfd):
 def test_bad_budget_is_rejected():
     with pytest.raises(ValueError, match="time_limit_s"):
         SamplingParams(time_limit_s=-1.0)
+    for bad in (0.0, -0.5, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="free_run_fraction"):
+            SamplingParams(free_run_fraction=bad)
+    with pytest.raises(ValueError, match="min_range_cells"):
+        SamplingParams(min_range_cells=float("nan"))
 
 
 @pytest.mark.parametrize("cls", PLANNERS)
