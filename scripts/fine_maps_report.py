@@ -2,9 +2,11 @@
 
     nice -n 10 python scripts/bench_planner.py --only fine_maps --once astar,thetastar,optimal \\
         > /tmp/fine.json
-    python scripts/fine_maps_report.py /tmp/fine.json [--out docs/results] [--command "..."]
+    python scripts/fine_maps_report.py /tmp/fine.json [more.json ...] [--out docs/results]
+                                       [--command "..."]
 
-The input is the bench's whole JSON document (or its `fine_maps` section); `-` reads stdin.
+Each input is the bench's whole JSON document (or its `fine_maps` section); `-` reads stdin.
+Several inputs (runs over different maps, e.g. in parallel, with the same settings) are merged.
 Bad input is one line on stderr and exit status 2, with nothing written.
 """
 
@@ -16,7 +18,7 @@ import sys
 from pathlib import Path
 
 from sim.outfile import OutputError
-from sim.reports.finemaps import FineMapsError, write
+from sim.reports.finemaps import FineMapsError, merge, write
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_COMMAND = ("python scripts/bench_planner.py --only fine_maps --once astar,thetastar,optimal")
@@ -24,16 +26,20 @@ DEFAULT_COMMAND = ("python scripts/bench_planner.py --only fine_maps --once asta
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("json", help="bench_planner.py output (a file, or - for stdin)")
+    ap.add_argument("json", nargs="+", help="bench_planner.py output (files, or - for stdin)")
     ap.add_argument("--out", default=str(ROOT / "docs" / "results"), help="folder of the two files")
     ap.add_argument("--command", default=DEFAULT_COMMAND, help="the bench command, quoted in the report")
     args = ap.parse_args(argv)
+    docs = []
+    src = args.json[0]
     try:
-        text = sys.stdin.read() if args.json == "-" else Path(args.json).read_text(encoding="utf-8")
-        doc = json.loads(text)
-        md, js = write(doc, args.out, args.command)
+        for src in args.json:
+            text = sys.stdin.read() if src == "-" else Path(src).read_text(encoding="utf-8")
+            docs.append(json.loads(text))
+        src = ", ".join(args.json)
+        md, js = write(merge(docs), args.out, args.command)
     except (OSError, UnicodeDecodeError, json.JSONDecodeError, FineMapsError, OutputError) as exc:
-        print(f"fine_maps_report: {args.json}: {exc}", file=sys.stderr)
+        print(f"fine_maps_report: {src}: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     print(f"wrote {md} and {js}", file=sys.stderr)
     return 0

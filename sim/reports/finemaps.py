@@ -53,6 +53,29 @@ def fine_maps_section(doc) -> dict:
     return section
 
 
+def merge(docs: list) -> dict:
+    """One document from several bench runs over different maps (e.g. run in parallel): their
+    maps side by side; the runs must share clearance, pairs, seeds and `--once`, and no map may
+    come twice."""
+    if not docs:
+        raise FineMapsError("no input")
+    sections = [fine_maps_section(d) for d in docs]
+    merged = {k: sections[0][k] for k in _META if k in sections[0]}
+    for k, sec in enumerate(sections):
+        for key in _META:
+            if sec.get(key) != merged.get(key):
+                got, first = sec.get(key), merged.get(key)
+                raise FineMapsError(f"input {k + 1} has {key} {got!r}, the first {first!r}")
+        for name, row in sec.items():
+            if name in _META or name == "load_1min":
+                continue
+            if name in merged:
+                raise FineMapsError(f"map {name!r} is in more than one input")
+            merged[name] = row
+    first = docs[0] if isinstance(docs[0], dict) else {}
+    return {"machine": first.get("machine"), "fine_maps": merged}
+
+
 def _planners(row: dict) -> list[str]:
     return [k for k, v in row.items() if isinstance(v, dict) and "median_s" in v]
 

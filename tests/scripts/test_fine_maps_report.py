@@ -84,3 +84,23 @@ def test_the_checker_names_what_is_missing():
     row = {"size": [1, 1], "cell_size_m": 1.0, "astar": astar}
     with pytest.raises(FineMapsError, match="map 'm', planner 'astar': no pair_cost_s"):
         markdown({"clearance_m": 0.25, "m": row})
+
+
+def test_runs_over_other_maps_merge_and_clashes_are_refused(tmp_path):
+    base = {"clearance_m": 0.25, "pairs": 1, "seeds": 1, "once": []}
+    row = {"size": [2, 2], "cell_size_m": 0.05, "astar": _entry([0.1], [1.0], [1], runs=1)}
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    a.write_text(json.dumps({"fine_maps": {**base, "nav2_depot": row}}))
+    b.write_text(json.dumps({"fine_maps": {**base, "aws_0.05": row}}))
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    run = lambda *files: subprocess.run(  # noqa: E731
+        [sys.executable, str(SCRIPT), *map(str, files), "--out", str(tmp_path / "out")],
+        env=env, capture_output=True, text=True, timeout=60)
+    assert run(a, b).returncode == 0
+    text = (tmp_path / "out" / "fine_maps.md").read_text()
+    assert "## Nav2 depot, 0.05 m" in text and "## aws small warehouse, 0.05 m" in text
+    clash = run(a, a)
+    assert clash.returncode == 2 and "more than one input" in clash.stderr
+    b.write_text(json.dumps({"fine_maps": {**base, "pairs": 4, "aws_0.05": row}}))
+    other = run(a, b)
+    assert other.returncode == 2 and "input 2 has pairs 4, the first 1" in other.stderr
