@@ -10,7 +10,7 @@ from planner.errors import PlannerTimedOut
 from planner.geometry.collision import segments_valid_reference
 from planner.problem import Problem
 from planner.search.sampling import PRM, RRT, BiRRT, Budget, SamplingParams, mean_free_run_m
-from worlds.generate import far_apart_cells, random_warehouse
+from worlds.generate import WarehouseParams, far_apart_cells, random_warehouse
 from worlds.grid import Grid
 
 
@@ -159,3 +159,19 @@ def test_mean_free_run():
     b = np.zeros((3, 4), bool)
     b[1, 1] = True  # rows: 4, 1 + 2, 4; columns: 3, 1 + 1, 3, 3
     assert mean_free_run_m(Grid(b, cell_size_m=0.5)) == pytest.approx(0.5 * 22 / 9)
+
+
+@pytest.mark.parametrize("cls", [RRT, BiRRT])
+def test_a_dense_warehouse_is_solved_with_the_free_run_step(cls):
+    """Issue 17: on a 400 x 400 warehouse with 5 % one-cell pallets (35 % blocked) the step at
+    half the mean free run (3 cells) finds a path within 80,000 iterations (about 0.3 s); the
+    step of 0.07 of the diagonal (40 cells) it replaced does not (its moves hit pallets). An
+    iteration budget, not a clock, so the test is the same on a loaded machine."""
+    g = random_warehouse(400, 400, np.random.default_rng(2), WarehouseParams(clutter=0.05))
+    assert g.blocked_cells / g.blocked.size > 0.34
+    p = Problem.from_cells(g, *far_apart_cells(g, np.random.default_rng(2), 0.25), 0.25)
+    budget = dict(max_iterations=80_000, iterations_per_free_cell=0.0, time_limit_s=120.0)
+    path = cls(SamplingParams(**budget)).plan(p, np.random.default_rng(2))
+    assert p.collision.path_valid(path.waypoints)
+    with pytest.raises(PlannerTimedOut):
+        cls(SamplingParams(free_run_fraction=None, **budget)).plan(p, np.random.default_rng(2))
