@@ -38,7 +38,10 @@ def main(argv: list[str] | None = None) -> int:
             docs.append(json.loads(text))
         src = ", ".join(args.json)
         md, js = write(merge(docs), args.out, args.command)
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, FineMapsError, OutputError) as exc:
+    except OutputError as exc:  # names the file it could not write
+        print(f"fine_maps_report: {exc}", file=sys.stderr)
+        return 2
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, FineMapsError) as exc:
         print(f"fine_maps_report: {src}: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     print(f"wrote {md} and {js}", file=sys.stderr)

@@ -126,8 +126,8 @@ def markdown(doc: dict, command: str = "") -> str:
     once = ", ".join(f"`{a}`" for a in section.get("once", [])) or "none"
     lines += [
         f"Clearance {section['clearance_m']:g} m; {pairs} far-apart pairs per map "
-        f"(`worlds.generate.far_apart_cells`, pair k from seed k) x {seeds} planner seeds "
-        f"(run once per pair, being deterministic: {once}).",
+        f"(`worlds.generate.far_apart_cells`, pair k from seed k); planner seeds per pair: "
+        f"{seeds}, except the deterministic planners run once per pair: {once}.",
         "",
         "Time: `planning_time_s`, the median over the pairs of each pair's median, and the "
         "slowest pair. Gap: the pair's median cost (Eq. 33 at the clearance) over `optimal`'s "
