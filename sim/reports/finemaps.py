@@ -4,8 +4,9 @@ Per map (Nav2's warehouse and depot, turtlebot3, aws at 0.02 and 0.05 m) and pla
 median over the far-apart pairs of each pair's median planning time, the slowest pair, how
 many runs found a path, and the cost gap (Eq. 33, or the problem's objective) to `optimal` on
 each pair: median and worst over the pairs. A sampling planner (rrt, birrt, prm) that missed a
-run (out of its budget) is listed with its misses; its times and gaps are of the runs that
-found a path, and the row says so. Nothing here re-measures: the figures are the bench's.
+run (out of its budget) is listed with its misses, and one whose pair median ran past its
+budget is marked so; its times and gaps are of the runs that found a path. Nothing here
+re-measures: the figures are the bench's.
 """
 
 from __future__ import annotations
@@ -106,6 +107,9 @@ def planner_row(alg: str, entry: dict, pairs: int) -> list[str]:
     if got < total:
         within = f" within its {limit:g} s" if limit else ""
         name += f" (missed {total - got} of {total}{within})"
+    over = sum(t > limit for t in entry["pair_median_s"]) if limit else 0
+    if over:  # found a path, but after its budget ran out (PRM answers from the roadmap it has)
+        name += f" (over its {limit:g} s budget on {over} of {len(entry['pair_median_s'])} pairs)"
     return [
         name, _time(entry["median_s"]), _time(entry["max_s"]), f"{got}/{total}",
         "–" if alg == "optimal" else _num(entry.get("median_gap_pct"), 2),

@@ -60,7 +60,7 @@ def test_a_sampling_planners_misses_are_named():
                      "rrt": {**_entry([4.0, 12.0], [11.0, None], [2, 0], limit=10.0),
                              "gap_pct": [10.0, None], "median_gap_pct": 10.0, "max_gap_pct": 10.0}}}
     text = markdown({"fine_maps": section})
-    assert "`rrt` (missed 4 of 6 within its 10 s)" in text
+    assert "`rrt` (missed 4 of 6 within its 10 s) (over its 10 s budget on 1 of 2 pairs)" in text
     assert "| 2/6 |" in text and "10.00 / –" in text and "| 8.00 s | 12.00 s |" in text
     assert "| 600 ms | 700 ms | 2/2 |" in text
 
