@@ -7,27 +7,30 @@ kernel (`problem.collision`) for both validity tests, never its own sampled reso
 - motion validity: a Python `ompl.base.MotionValidator` whose `checkMotion` is the exact
   segment test.
 
-Scale (documented, per call): the maps run from the paper's 20 x 20 to ROS maps of millions
-of cells, so nothing is a fixed number of cells. The RRT extension step (OMPL's `range`) is
+Scale (documented, per call): the maps run from the paper's 20 x 20 to ROS maps of millions of
+cells, so nothing is a fixed number of cells. The RRT extension step (OMPL's `range`) is
 `range_fraction` of the map's diagonal, 0.07 (1.98 cells on a 20 x 20 map, the 2 cells used
 before; 40 cells on 400 x 400), but at most `free_run_fraction` (0.5) of the grid's mean free
 run (`mean_free_run_m`: the mean length of the free stretches of its rows and columns, how far
 a straight step gets before it meets an obstacle), and that cap never below `min_range_cells`
-(2, the paper's step). OMPL's RRT tries one step toward each sample and drops it whole when
-the motion is invalid, so on a floor cluttered with one-cell pallets a 40-cell step almost
-always fails: on dense 400 x 400 warehouses (35 % blocked) RRT found 1 path in 5 seeds and
-RRT-Connect 1 in 5 within 10 s. Half the free run, 2.7-4.1 cells there, solved every seed
-tried on both floors in 0.02-2.8 s of CPU; the whole free run (5.4-8.2 cells) still left one
-dense map unsolved after 14 s of CPU. On the six paper maps the cap (2-3.1 cells) is above
-1.98 cells, so their step, and every path of Table 6, is unchanged. OMPL's own validity
-resolution (`setStateValidityCheckingResolution`) is unused: every motion is the exact test.
+(2, the paper's step). OMPL's RRT tries one step toward each sample and drops it whole when the
+motion is invalid, so on a floor cluttered with one-cell pallets a 40-cell step almost always
+fails: on dense 400 x 400 warehouses (35 % blocked) RRT found 1 path in 5 seeds and RRT-Connect
+1 in 5 within 10 s. Half the free run, 2.7-4.1 cells there, solved all 10 seeds of both floors
+(`scripts/bench_planner.py --only sampling_large`) in at most 3.9 s of CPU; the whole free run
+(5.4-8.2 cells) still left one dense map unsolved after 7-14 s of CPU. On the six paper maps
+the cap (2-3.1 cells) is above 1.98 cells, so their step, and every path of Table 6, is
+unchanged. OMPL's own validity resolution (`setStateValidityCheckingResolution`) is unused:
+every motion is the exact test.
+
 The budgets grow with the free area F (free cells):
 RRT and RRT-Connect stop at the first exact solution, or after max(`max_iterations`,
-`iterations_per_free_cell` x F) planner iterations, or after `time_limit_s` of wall time,
-whichever comes first; running out raises `PlannerTimedOut`. A run that finishes inside the
-iteration budget is reproducible: OMPL's RNG is seeded (`ompl.util.RNG.setSeed`) from the
-numpy generator before the planner is built, and OMPL's console output is silenced. A start
-equal to the goal is the two-node path [start, goal], as every planner answers.
+`iterations_per_free_cell` x F) planner iterations, or after `time_limit_s` of wall time from
+the call's start (the OMPL set-up included), whichever comes first; running out raises
+`PlannerTimedOut`. A run that finishes inside the iteration budget is reproducible: OMPL's RNG
+is seeded (`ompl.util.RNG.setSeed`) from the numpy generator before the planner is built, and
+OMPL's console output is silenced. A start equal to the goal is the two-node path [start,
+goal], as every planner answers.
 
 PRM: OMPL's `PRM.solve` grows the roadmap in one thread while another thread polls it for a
 solution every millisecond, so the roadmap it answers from (and hence the path) depends on
