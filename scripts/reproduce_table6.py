@@ -57,7 +57,8 @@ def header(args, summary, wall_s: float) -> str:
             "",
             "Settings: APSO, the paper's literal APSO and A* with their defaults (`planner.swarm.apso`, "
             "`planner.search.astar`); RRT and "
-            "RRT-Connect (Bi-RRT) are OMPL's, range 0.07 of the map diagonal (1.98 cells on 20 x 20), "
+            "RRT-Connect (Bi-RRT) are OMPL's, range 0.07 of the map diagonal (1.98 cells on 20 x 20) "
+            "but at most half the mean free run, a cap floored at 2 cells (so 1.98 cells on all six maps), "
             "stop at the first exact solution (budget 50 000 iterations or 50 per free cell / 10 s); "
             "PRM grows OMPL's roadmap (150 milestones or 0.01 per free cell, then doubling; k-nearest "
             "connections) and is queried by Dijkstra; Theta* runs on cell centres. Every "
