@@ -65,17 +65,22 @@ def test_a_sampling_planners_misses_are_named():
     assert "| 600 ms | 700 ms | 2/2 |" in text
 
 
+def _report():
+    spec = importlib.util.spec_from_file_location("fine_maps_report", SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
 @pytest.mark.parametrize("bad", ["[]", "{}", '{"fine_maps": {"clearance_m": 0.25}}', "not json",
                                  '{"clearance_m": 0.25, "m": {"size": [1, 1], "cell_size_m": 1}}'])
-def test_bad_input_is_one_line_and_nothing_is_written(tmp_path, bad):
+def test_bad_input_is_one_line_and_nothing_is_written(tmp_path, capsys, bad):
     src = tmp_path / "in.json"
     src.write_text(bad)
     out = tmp_path / "out"
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    done = subprocess.run([sys.executable, str(SCRIPT), str(src), "--out", str(out)], env=env,
-                          capture_output=True, text=True, timeout=60)
-    assert done.returncode == 2
-    assert done.stderr.count("\n") == 1 and done.stderr.startswith("fine_maps_report: ")
+    assert _report().main([str(src), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"fine_maps_report: {src}: ")
     assert not out.exists()
 
 
