@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import sys
@@ -334,6 +335,15 @@ def main(argv: list[str] | None = None) -> int:
     unknown = sorted(set(only) - set(SECTIONS))
     if unknown:
         parser.error(f"unknown section(s) {', '.join(unknown)} (known: {', '.join(SECTIONS)})")
+    floors = sorted(set(args.sampling_floors.split(",")) - set(SAMPLING_FLOORS))
+    if floors:
+        parser.error(f"unknown floor(s) {', '.join(floors)} (known: {', '.join(SAMPLING_FLOORS)})")
+    limit = args.sampling_time_limit
+    if limit is not None and not (math.isfinite(limit) and limit > 0):
+        parser.error(f"--sampling-time-limit must be a finite number > 0 s, got {limit!r}")
+    maps = sorted(set(args.fine_maps.split(",")) - set(FINE_MAPS))
+    if maps:
+        parser.error(f"unknown fine map(s) {', '.join(maps)} (known: {', '.join(FINE_MAPS)})")
     out: dict = {
         "machine": {
             "cpus": os.cpu_count(),
