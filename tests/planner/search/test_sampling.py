@@ -10,7 +10,7 @@ from planner.errors import PlannerTimedOut
 from planner.geometry.collision import segments_valid_reference
 from planner.problem import Problem
 from planner.search.sampling import PRM, RRT, BiRRT, Budget, SamplingParams, mean_free_run_m
-from worlds.generate import far_apart_cells, random_warehouse
+from worlds.generate import WarehouseParams, far_apart_cells, random_warehouse
 from worlds.grid import Grid
 
 
@@ -72,6 +72,11 @@ def test_ompl_prints_nothing(capfd):
 def test_bad_budget_is_rejected():
     with pytest.raises(ValueError, match="time_limit_s"):
         SamplingParams(time_limit_s=-1.0)
+    for bad in (0.0, -0.5, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="free_run_fraction"):
+            SamplingParams(free_run_fraction=bad)
+    with pytest.raises(ValueError, match="min_range_cells"):
+        SamplingParams(min_range_cells=float("nan"))
 
 
 @pytest.mark.parametrize("cls", PLANNERS)
@@ -88,15 +93,29 @@ def test_range_and_budgets_grow_with_the_map():
     assert (small.iterations, small.milestones, small.max_milestones) == (50_000, 150, 1500)
     g = random_warehouse(400, 400, np.random.default_rng(0))
     cells = far_apart_cells(g, np.random.default_rng(0))
-    big = Budget.of(SamplingParams(), Problem.from_cells(g, *cells, 0.25))
+    problem = Problem.from_cells(g, *cells, 0.25)
+    big = Budget.of(SamplingParams(), problem)
     free = 400 * 400 - g.blocked_cells
-    assert big.range_m == pytest.approx(0.07 * np.hypot(400, 400))  # 39.6 cells
-    capped = Budget.of(SamplingParams(cap_at_free_run=True), Problem.from_cells(g, *cells, 0.25))
-    assert capped.range_m == pytest.approx(mean_free_run_m(g)) and 3 < capped.range_m < big.range_m
+    # 0.07 of the diagonal (39.6 cells) capped at half the mean free run (3.8 cells here)
+    assert big.range_m == pytest.approx(0.5 * mean_free_run_m(g)) and 3 < big.range_m < 5
+    uncapped = Budget.of(SamplingParams(free_run_fraction=None), problem)
+    assert uncapped.range_m == pytest.approx(0.07 * np.hypot(400, 400))
+    floored = Budget.of(SamplingParams(min_range_cells=10.0), problem)
+    assert floored.range_m == pytest.approx(10.0)
     assert big.iterations == round(50 * free) and big.milestones == round(0.01 * free)
     assert big.max_milestones == free
     fixed = Budget.of(SamplingParams(range_cells=2.0), PROBLEM)
     assert fixed.range_m == 2.0
+
+
+def test_the_paper_maps_keep_their_step():
+    """Table 6 stays bit for bit: on the six paper maps half the mean free run (>= 1.23 cells)
+    is floored at 2 cells, above 0.07 of the diagonal (1.98 cells), so the step is unchanged."""
+    from worlds.catalog import list_worlds
+
+    for world in list_worlds():
+        p = Problem.from_cells(world.grid, world.start_cell, world.goal_cell, 0.25)
+        assert Budget.of(SamplingParams(), p).range_m == 0.07 * np.hypot(20, 20)
 
 
 def test_paper_range_stays_near_two_cells():
@@ -140,3 +159,19 @@ def test_mean_free_run():
     b = np.zeros((3, 4), bool)
     b[1, 1] = True  # rows: 4, 1 + 2, 4; columns: 3, 1 + 1, 3, 3
     assert mean_free_run_m(Grid(b, cell_size_m=0.5)) == pytest.approx(0.5 * 22 / 9)
+
+
+@pytest.mark.parametrize("cls", [RRT, BiRRT])
+def test_a_dense_warehouse_is_solved_with_the_free_run_step(cls):
+    """Issue 17: on a 400 x 400 warehouse with 5 % one-cell pallets (35 % blocked) the step at
+    half the mean free run (3 cells) finds a path within 80,000 iterations (about 0.3 s); the
+    step of 0.07 of the diagonal (40 cells) it replaced does not (its moves hit pallets). An
+    iteration budget, not a clock, so the test is the same on a loaded machine."""
+    g = random_warehouse(400, 400, np.random.default_rng(2), WarehouseParams(clutter=0.05))
+    assert g.blocked_cells / g.blocked.size > 0.34
+    p = Problem.from_cells(g, *far_apart_cells(g, np.random.default_rng(2), 0.25), 0.25)
+    budget = dict(max_iterations=80_000, iterations_per_free_cell=0.0, time_limit_s=120.0)
+    path = cls(SamplingParams(**budget)).plan(p, np.random.default_rng(2))
+    assert p.collision.path_valid(path.waypoints)
+    with pytest.raises(PlannerTimedOut):
+        cls(SamplingParams(free_run_fraction=None, **budget)).plan(p, np.random.default_rng(2))
