@@ -173,9 +173,15 @@ def _pack(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
 
 
 @numba.njit(cache=True)
-def _fill_moves(bpad, dist, pad, moves, check, core, ring, hit, hit_at, amb, amb_at, kblocked, s, c, tol):
+def _fill_moves(
+    bpad, dist, pad, moves, check, core, ring, hit, hit_at, amb, amb_at, kblocked, s, c, tol, far
+):
     """The (H, W, n) move table: the no-corner-cutting rules, then (when `check`) the offset
-    classes of `classify_offsets` per move; ambiguous moves go to the exact kernel."""
+    classes of `classify_offsets` per move; ambiguous moves go to the exact kernel.
+
+    A cell whose distance to the nearest blocked cell exceeds `far` (when `check`: beyond every
+    move's step, core + 1 and every hit or ambiguous offset, plus one) has no blocked cell
+    anywhere a move's classes look, so all its moves are valid without reading them."""
     h = bpad.shape[0] - 2 * pad
     w = bpad.shape[1] - 2 * pad
     n = moves.shape[0]
@@ -186,6 +192,9 @@ def _fill_moves(bpad, dist, pad, moves, check, core, ring, hit, hit_at, amb, amb
         for col in range(w):
             pc = col + pad
             if bpad[pr, pc]:
+                continue
+            if check and dist[pr, pc] > far:
+                ok[r, col, :] = True
                 continue
             for k in range(n):
                 dc, dr = moves[k, 0], moves[k, 1]
@@ -248,9 +257,22 @@ def moves_table(col: Collision, moves: np.ndarray, check: bool) -> tuple[np.ndar
     amb, amb_at = _pack([cls.ambiguous for cls in classes])
     core = np.array([cls.core for cls in classes], dtype=np.int64)
     ring = np.array([cls.ring_ambiguous for cls in classes], dtype=np.bool_)
+    far = _far_radius(moves, core, hit, amb)
     return _fill_moves(
-        bpad, dist, pad, moves, check, core, ring, hit, hit_at, amb, amb_at, kblocked, s, c, tol
+        bpad, dist, pad, moves, check, core, ring, hit, hit_at, amb, amb_at, kblocked, s, c, tol, far
     )
+
+
+def _far_radius(moves: np.ndarray, core: np.ndarray, hit: np.ndarray, amb: np.ndarray) -> int:
+    """A Chebyshev distance from A beyond which no blocked cell can decide any move from A:
+    every offset `_fill_moves` reads (the move's end and side cells, the hit and ambiguous
+    offsets) and every cell within core + 1 of A or of B lies within it."""
+    step = int(np.abs(moves).max(initial=0))
+    reach = int(core.max(initial=-1)) + 1 + step  # Chebyshev balls of radius core + 1 around A and B
+    for q in (hit, amb):
+        if len(q):
+            reach = max(reach, int(np.abs(q).max()))
+    return max(reach, step)
 
 
 def centres_valid(col: Collision) -> np.ndarray:
