@@ -164,6 +164,26 @@ def _chessboard(blocked):
     return d
 
 
+def summed_area(blocked: np.ndarray, dtype=np.int32) -> np.ndarray:
+    """(H + 1, W + 1) counts of blocked cells below and left of each lattice point (row 0 and
+    column 0 zero): the summed-area table of Theta*'s and the windows' validity certificate.
+    Compiled (`_fill_summed_area`): numpy's two cumsums of a bool image took ~0.1 s on Nav2's
+    1006 x 1674 warehouse map."""
+    sat = np.zeros((blocked.shape[0] + 1, blocked.shape[1] + 1), dtype=dtype)
+    _fill_summed_area(np.ascontiguousarray(blocked, dtype=np.bool_), sat)
+    return sat
+
+
+@numba.njit(cache=True)
+def _fill_summed_area(blocked, sat):
+    h, w = blocked.shape
+    for r in range(h):
+        run = 0
+        for c in range(w):
+            run += blocked[r, c]
+            sat[r + 1, c + 1] = sat[r, c + 1] + run
+
+
 def _pack(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """Concatenate (k_i, 2) offset lists into one array with start indices (len + 1,)."""
     at = np.zeros(len(arrays) + 1, dtype=np.int64)

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import numba
 import numpy as np
 
 from planner.geometry.collision import Collision
@@ -77,13 +78,31 @@ def _anchor(fine: Collision, coarse: Collision, grid: Grid, p: tuple[float, floa
 
 
 def coarsen(blocked: np.ndarray, k: int) -> np.ndarray:
-    """`worlds.rosmap.resample_blocked(blocked, k)` for an integer k, by a reshape: a coarse
-    cell is blocked when any of its k x k fine cells is, or when it runs past the grid."""
+    """`worlds.rosmap.resample_blocked(blocked, k)` for an integer k >= 1: a coarse cell is
+    blocked when any of its k x k fine cells is, or when it runs past the grid. Compiled
+    (`_coarsen`): numpy's `any` over a reshape took ~0.08 s on Nav2's warehouse map."""
+    if k < 1:
+        raise ValueError(f"coarsening factor must be >= 1, got {k}")
+    return _coarsen(np.ascontiguousarray(blocked, dtype=np.bool_), k)
+
+
+@numba.njit(cache=True)
+def _coarsen(blocked, k):
     h, w = blocked.shape
     ny, nx = -(-h // k), -(-w // k)
-    pad = np.ones((ny * k, nx * k), dtype=bool)
-    pad[:h, :w] = blocked
-    return pad.reshape(ny, k, nx, k).any(axis=(1, 3))
+    out = np.zeros((ny, nx), dtype=np.bool_)
+    for r in range(ny):  # a partial last row or column runs past the grid: blocked
+        if (r + 1) * k > h:
+            out[r, :] = True
+    for c in range(nx):
+        if (c + 1) * k > w:
+            out[:, c] = True
+    for r in range(h):
+        rr = r // k
+        for c in range(w):
+            if blocked[r, c]:
+                out[rr, c // k] = True
+    return out
 
 
 def coarse_problem(problem: Problem, k: int) -> Coarse | None:

@@ -37,7 +37,7 @@ import numpy as np
 
 from planner.errors import NoPathFound
 from planner.geometry.collision import segment_valid_compiled
-from planner.geometry.grown import centres_valid
+from planner.geometry.grown import centres_valid, summed_area
 from planner.problem import Path, Problem
 from planner.search.astar import trace_parents, warm_up_kernels
 
@@ -292,8 +292,7 @@ class ThetaStar:
         usable = centres_valid(problem.collision) & ~grid.blocked
         blocked, s, c, tol = col.arrays
         h = grid.height
-        sat = np.zeros((grid.height + 1, grid.width + 1), dtype=np.int64)  # summed-area table
-        sat[1:, 1:] = blocked.cumsum(axis=0).cumsum(axis=1)
+        sat = summed_area(blocked, np.int64)
         first, last = (si - 1) * h + (sj - 1), (gi - 1) * h + (gj - 1)
         codes = _search(usable, blocked, sat, s, c, tol, STEPS, first, last, start, goal)
         if len(codes) == 0:

@@ -37,6 +37,7 @@ import numba
 import numpy as np
 
 from planner.geometry.collision import segment_valid_compiled
+from planner.geometry.grown import summed_area as grown_summed_area
 from planner.motion import RobotLimits, rest_to_rest_duration_s, turn_duration_s
 from planner.search.thetastar import _certainly_clear
 from planner.swarm.pso import PSOParams, PSOResult, Swarm, _keep_better, _move, _opposites, run_swarm, stalled
@@ -131,10 +132,9 @@ NO_SAT = np.zeros((1, 1), dtype=np.int32)  # no summed-area table: every test as
 
 
 def summed_area(blocked: np.ndarray) -> np.ndarray:
-    """(H + 1, W + 1) int32 counts of blocked cells below and left of each lattice point."""
-    sat = np.zeros((blocked.shape[0] + 1, blocked.shape[1] + 1), dtype=np.int32)
-    sat[1:, 1:] = blocked.cumsum(axis=0, dtype=np.int32).cumsum(axis=1, dtype=np.int32)
-    return sat
+    """(H + 1, W + 1) int32 counts of blocked cells below and left of each lattice point
+    (`planner.geometry.grown.summed_area`)."""
+    return grown_summed_area(blocked, np.int32)
 
 
 @numba.njit(cache=True, inline="always")

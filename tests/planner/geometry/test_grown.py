@@ -162,3 +162,53 @@ def test_compiled_chessboard_transform_matches_scipy():
         b = rng.random((h, w)) < rng.uniform(0, 0.3)
         ref = ndimage.distance_transform_cdt(~b, metric="chessboard").astype(np.int32)
         assert np.array_equal(_chessboard(b), ref)
+
+
+@pytest.mark.parametrize("c_cells", [0.75, 1.1, 2.5])
+def test_cells_far_from_obstacles_keep_the_reference_moves(c_cells: float):
+    """Open floor with a few pillars: most cells lie beyond every offset a move's classes read
+    (`_far_radius`) and take their 8 moves at once; the table still equals one kernel call per
+    move."""
+    from planner.geometry.grown import _far_radius, padded_distance
+
+    rng = np.random.default_rng(7)
+    b = np.zeros((34, 41), dtype=bool)
+    b[rng.integers(0, 34, 6), rng.integers(0, 41, 6)] = True
+    b[10:13, 20] = True
+    col = Collision(Grid(b), c_cells)
+    delta = margin_m(col)
+    classes = [classify_offsets((int(dc), int(dr)), 1.0, c_cells, col.tol_m, delta) for dc, dr in MOVES]
+    hit = np.concatenate([k.hit for k in classes]).reshape(-1, 2)
+    amb = np.concatenate([k.ambiguous for k in classes]).reshape(-1, 2)
+    far = _far_radius(MOVES, np.array([k.core for k in classes]), hit, amb)
+    _, dist = padded_distance(b, 1)
+    assert (dist[1:-1, 1:-1] > far).sum() > 50  # the shortcut is taken
+    ok, _ = moves_table(col, MOVES, True)
+    assert ok.any() and np.array_equal(ok, _reference_table(col))
+
+
+def _reference_table(col: Collision) -> np.ndarray:
+    """One exact-kernel call per move allowed by the no-corner-cutting rules."""
+    from planner.search.astar import _allowed_moves
+
+    s = col.grid.cell_size_m
+    ok = _allowed_moves(col.grid.blocked)
+    rows, cols, dirs = np.nonzero(ok)
+    a = np.stack([(cols + 0.5) * s, (rows + 0.5) * s], axis=1)
+    ok[rows, cols, dirs] = col.segments_valid(a, a + MOVES[dirs] * s)
+    return ok
+
+
+def test_summed_area_counts_blocked_cells():
+    """The compiled table equals two numpy cumsums, for empty, thin and random images."""
+    from planner.geometry.grown import summed_area
+
+    rng = np.random.default_rng(3)
+    shapes = [(0, 0), (1, 1), (0, 4), (4, 0), (1, 9), (9, 1), (23, 17)]
+    for shape in shapes:
+        b = rng.random(shape) < 0.3
+        for dtype in (np.int32, np.int64):
+            ref = np.zeros((shape[0] + 1, shape[1] + 1), dtype=dtype)
+            ref[1:, 1:] = b.cumsum(axis=0, dtype=dtype).cumsum(axis=1, dtype=dtype)
+            got = summed_area(b, dtype)
+            assert got.dtype == dtype and np.array_equal(got, ref)
