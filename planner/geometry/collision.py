@@ -201,6 +201,76 @@ def _polylines_valid(blocked, s, c, tol, pts):
 # For other compiled (numba) callers: (blocked, s, c, tol, x0, y0, x1, y1) -> bool.
 segment_valid_compiled = _segment_valid
 
+_SAT_CHUNK = 16  # rows of a column range counted at once in `_hits_blocked_sat`
+
+
+@numba.njit(cache=True, inline="always")
+def _column_count(sat, col, row_lo, row_hi):
+    """Blocked cells of column `col`, rows row_lo..row_hi, from a summed-area table."""
+    return sat[row_hi + 1, col + 1] - sat[row_lo, col + 1] - sat[row_hi + 1, col] + sat[row_lo, col]
+
+
+@numba.njit(cache=True)
+def _hits_blocked_sat(blocked, sat, s, c, tol, x0, y0, x1, y1):
+    """`_hits_blocked` (the grown cells, not the seams) testing the same blocked cells with the
+    same arithmetic, but skipping, by the summed-area table `sat` of `blocked`
+    (`planner.geometry.grown.summed_area`), every column range and every run of `_SAT_CHUNK`
+    rows that holds no blocked cell. Its answer is the kernel's: a cell that is not blocked is
+    never tested, and the order of the tests does not change whether one of them hits. It saves
+    the reads of free cells, one cache line each down a column."""
+    height, width = blocked.shape
+    dx = x1 - x0
+    dy = y1 - y0
+    xmin = min(x0, x1)
+    xmax = max(x0, x1)
+    col_lo = max(int(math.floor((xmin - c) / s)), 0)
+    col_hi = min(int(math.floor((xmax + c) / s)), width - 1)
+    for col in range(col_lo, col_hi + 1):
+        bxlo = col * s - c + tol
+        bxhi = (col + 1) * s + c - tol
+        if dx == 0.0:
+            ya = y0
+            yb = y1
+        else:
+            ta = (max(bxlo, xmin) - x0) / dx
+            tb = (min(bxhi, xmax) - x0) / dx
+            ta = min(max(ta, 0.0), 1.0)
+            tb = min(max(tb, 0.0), 1.0)
+            ya = y0 + ta * dy
+            yb = y0 + tb * dy
+        row_lo = max(int(math.floor((min(ya, yb) - c) / s)), 0)
+        row_hi = min(int(math.floor((max(ya, yb) + c) / s)), height - 1)
+        if row_lo > row_hi or _column_count(sat, col, row_lo, row_hi) == 0:
+            continue
+        for first in range(row_lo, row_hi + 1, _SAT_CHUNK):
+            last = min(first + _SAT_CHUNK - 1, row_hi)
+            if _column_count(sat, col, first, last) == 0:
+                continue
+            for row in range(first, last + 1):
+                if blocked[row, col] and _hits_open_box(
+                    x0, y0, dx, dy, bxlo, bxhi, row * s - c + tol, (row + 1) * s + c - tol
+                ):
+                    return True
+    return False
+
+
+@numba.njit(cache=True)
+def segment_valid_sat(blocked, sat, s, c, tol, x0, y0, x1, y1):
+    """`segment_valid_compiled`, the same answer, faster near few obstacles given the
+    summed-area table `sat` of `blocked` ((H + 1, W + 1); `_hits_blocked_sat`). At c <= tol
+    (the seam test) or without a table of that shape it is the plain kernel."""
+    height, width = blocked.shape
+    if c <= tol or sat.shape[0] != height + 1 or sat.shape[1] != width + 1:
+        return _segment_valid(blocked, s, c, tol, x0, y0, x1, y1)
+    lo = c - tol
+    hix = width * s - c + tol
+    hiy = height * s - c + tol
+    if not (lo <= x0 <= hix and lo <= x1 <= hix and lo <= y0 <= hiy and lo <= y1 <= hiy):
+        return False
+    if not (math.isfinite(x0) and math.isfinite(y0) and math.isfinite(x1) and math.isfinite(y1)):
+        return False
+    return not _hits_blocked_sat(blocked, sat, s, c, tol, x0, y0, x1, y1)
+
 
 class Collision:
     """The exact kernel bound to one grid and one clearance (arrays prepared once)."""

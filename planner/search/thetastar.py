@@ -8,7 +8,7 @@ parent, it is linked to that parent directly:
     else:                  g(n) = g(s) + |s n|,                  parent(n) = s
 
 so paths bend only where an obstacle forces them to. Line of sight is the exact kernel at the
-problem's clearance (`planner.geometry.collision.segment_valid_compiled`); a cell is a vertex when its
+problem's clearance (`planner.geometry.collision.segment_valid_sat`); a cell is a vertex when its
 centre is a valid point (`planner.geometry.grown.centres_valid`), and the start and goal cells stand
 for the exact start and goal points. The heuristic is the Euclidean distance to the goal.
 Nav2 adds a costmap term to the cost; with a binary grid it vanishes. Deterministic; the
@@ -36,7 +36,7 @@ import numba
 import numpy as np
 
 from planner.errors import NoPathFound
-from planner.geometry.collision import segment_valid_compiled
+from planner.geometry.collision import segment_valid_sat
 from planner.geometry.grown import centres_valid, summed_area
 from planner.problem import Path, Problem
 from planner.search.astar import trace_parents, warm_up_kernels
@@ -232,14 +232,14 @@ def _search(usable, blocked, sat, s, c, tol, steps, start, goal, start_xy, goal_
                     los = los_val[nn]
                 else:
                     los = (quick and _certainly_clear(sat, s, c, px, py, qx, qy)) or (
-                        segment_valid_compiled(blocked, s, c, tol, px, py, qx, qy)
+                        segment_valid_sat(blocked, sat, s, c, tol, px, py, qx, qy)
                     )
                     los_from[nn] = p_node
                     los_val[nn] = los
             if los:
                 cand = g[p_node] + hypot_py(px - qx, py - qy)
                 par = p_node
-            elif segment_valid_compiled(blocked, s, c, tol, hx, hy, qx, qy):
+            elif segment_valid_sat(blocked, sat, s, c, tol, hx, hy, qx, qy):
                 cand = g_s + hypot_py(hx - qx, hy - qy)
                 par = node
             else:

@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from planner.geometry.collision import segment_valid_compiled
+from planner.geometry.collision import segment_valid_compiled, segment_valid_sat
 from planner.geometry.grown import summed_area as grown_summed_area
 from planner.motion import RobotLimits, rest_to_rest_duration_s, turn_duration_s
 from planner.search.thetastar import _certainly_clear
@@ -149,6 +149,7 @@ def _valid(blocked, s, c, tol, sat, x0, y0, x1, y1):
         if lo <= x0 <= hix and lo <= x1 <= hix and lo <= y0 <= hiy and lo <= y1 <= hiy:
             if _certainly_clear(sat, s, c, x0, y0, x1, y1):
                 return True
+        return segment_valid_sat(blocked, sat, s, c, tol, x0, y0, x1, y1)  # the kernel's answer
     return segment_valid_compiled(blocked, s, c, tol, x0, y0, x1, y1)
 
 

@@ -146,3 +146,30 @@ def test_the_seam_case_apso_found():
     assert not segments_valid_reference(grid, 0.0, np.array([a]), np.array([b]))[0]
     assert not col.segment_valid(a, b)
     assert col.segment_valid((13.0, 4.8), (13.0, 5.9))  # below the wall it is free
+
+
+@pytest.mark.parametrize("c", [0.0, 0.25, 0.5, 1.0, 1.3, 2.5])
+def test_kernel_with_a_summed_area_table_answers_as_the_kernel(c: float):
+    """`segment_valid_sat` skips free columns and row runs but gives the kernel's answer: random
+    segments (long, short, axis-parallel, out of the map) and segments that touch grown cells
+    exactly (cell corners and centres at clearances on the touching boundaries)."""
+    from planner.geometry.collision import segment_valid_compiled, segment_valid_sat
+    from planner.geometry.grown import summed_area
+
+    rng = np.random.default_rng(11)
+    b = rng.random((37, 53)) < 0.04
+    b[5:30, 20] = True  # a long wall: many rows per column run
+    col = Collision(Grid(b), c)
+    blocked, s, cc, tol = col.arrays
+    sat = summed_area(blocked)
+    ends = rng.uniform(-1.0, 54.0, (1500, 4))
+    ends[:300] = np.round(ends[:300] * 2) / 2  # on cell corners and centres
+    ends[300:400, 2] = ends[300:400, 0]  # vertical
+    ends[400:500, 3] = ends[400:500, 1]  # horizontal
+    ends[500:600, 2:] = ends[500:600, :2] + rng.uniform(-1.5, 1.5, (100, 2))  # short
+    answers = set()
+    for x0, y0, x1, y1 in ends:
+        want = segment_valid_compiled(blocked, s, cc, tol, x0, y0, x1, y1)
+        assert segment_valid_sat(blocked, sat, s, cc, tol, x0, y0, x1, y1) == want
+        answers.add(bool(want))
+    assert answers == {True, False}
