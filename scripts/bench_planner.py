@@ -217,10 +217,14 @@ def fine_maps_section(args) -> dict:
     pairs (`far_apart_cells`, pair k from seed k) x `--fine-seeds` planner seeds. Per map and
     planner: the median over pairs of each pair's median time, and the max; per pair the median
     cost (Eq. 33 / the problem's objective) and, for every planner but `optimal`, its gap to
-    `optimal`'s cost on that pair in per cent."""
+    `optimal`'s cost on that pair in per cent. `median_cpu_s`: the same medians of the process
+    (CPU) time of `solve` after a warm-up (the plan and solve's exact path check), which a shared
+    machine disturbs less than wall time. Nothing is cached between calls: every plan builds
+    its own move table, distance transform and summed-area table (no one-off preparation)."""
     out: dict = {
         "clearance_m": args.clearance, "pairs": args.pairs, "seeds": args.fine_seeds,
         "once": [a for a in args.once.split(",") if a],
+        "load_average": list(os.getloadavg()),
     }
     for name in args.fine_maps.split(","):
         path, cell = FINE_MAPS[name]
@@ -232,21 +236,30 @@ def fine_maps_section(args) -> dict:
         row: dict = {"size": [grid.width, grid.height], "cell_size_m": grid.cell_size_m}
         costs: dict = {}
         for alg in args.fine_algorithms.split(","):
-            pair_times, pair_costs = [], []
+            pair_times, pair_cpu, pair_costs = [], [], []
             once = alg in args.once.split(",")
             for problem in problems:
-                ts, cs = [], []
+                ts, cpus, cs = [], [], []
                 for seed in range(1 if once else args.fine_seeds):
-                    plan = solve(make_planner(alg), problem, np.random.default_rng(seed))
+                    planner = make_planner(alg)
+                    warm = getattr(planner, "warm_up", None)
+                    if warm is not None:  # solve warms up again, at no cost
+                        warm(problem)
+                    c0 = time.process_time()
+                    plan = solve(planner, problem, np.random.default_rng(seed))
+                    cpus.append(time.process_time() - c0)
                     ts.append(plan.metrics.planning_time_s)
                     cs.append(problem.cost_s(plan.path))
                 pair_times.append(float(np.median(ts)))
+                pair_cpu.append(float(np.median(cpus)))
                 pair_costs.append(float(np.median(cs)))
             costs[alg] = pair_costs
             row[alg] = {
                 "median_s": round(float(np.median(pair_times)), 4),
                 "max_s": round(float(np.max(pair_times)), 4),
                 "pair_median_s": [round(t, 4) for t in pair_times],
+                "median_cpu_s": round(float(np.median(pair_cpu)), 4),
+                "pair_median_cpu_s": [round(t, 4) for t in pair_cpu],
                 "pair_cost_s": [round(c, 6) for c in pair_costs],
             }
         if "optimal" in costs:
@@ -258,6 +271,7 @@ def fine_maps_section(args) -> dict:
                     row[alg]["max_gap_pct"] = round(float(np.max(gaps)), 4)
         out[name] = row
         print(json.dumps({name: row}), file=sys.stderr, flush=True)
+    out["load_average_end"] = list(os.getloadavg())
     return out
 
 
