@@ -255,10 +255,14 @@ def fine_maps_section(args) -> dict:
     cost (Eq. 33 / the problem's objective) and, for every planner but `optimal`, its gap to
     `optimal`'s cost on that pair in per cent. A planner that gives up (a sampling planner out
     of its budget) counts as a miss: `pair_solved` says how many runs of each pair found a
-    path, and its costs and gaps come from those runs (None when none did)."""
+    path, and its costs and gaps come from those runs (None when none did). `median_cpu_s`: the
+    same medians of the process (CPU) time of `solve` after a warm-up (the plan and solve's exact
+    path check), which a shared machine disturbs less than wall time. Nothing is cached between
+    calls: every plan builds its own move table, distance transform and summed-area table."""
     out: dict = {
         "clearance_m": args.clearance, "pairs": args.pairs, "seeds": args.fine_seeds,
         "once": [a for a in args.once.split(",") if a],
+        "load_average": list(os.getloadavg()),
     }
     for name in args.fine_maps.split(","):
         path, cell = FINE_MAPS[name]
@@ -270,21 +274,28 @@ def fine_maps_section(args) -> dict:
         row: dict = {"size": [grid.width, grid.height], "cell_size_m": grid.cell_size_m}
         costs: dict = {}
         for alg in args.fine_algorithms.split(","):
-            pair_times, pair_costs, pair_solved = [], [], []
+            pair_times, pair_cpu, pair_costs, pair_solved = [], [], [], []
             once = alg in args.once.split(",")
             runs = 1 if once else args.fine_seeds
             for problem in problems:
-                ts, cs = [], []
+                ts, cpus, cs = [], [], []
                 for seed in range(runs):
-                    t0 = time.perf_counter()
+                    planner = make_planner(alg)
+                    warm = getattr(planner, "warm_up", None)
+                    if warm is not None:  # solve warms up again, at no cost
+                        warm(problem)
+                    t0, c0 = time.perf_counter(), time.process_time()
                     try:
-                        plan = solve(make_planner(alg), problem, np.random.default_rng(seed))
+                        plan = solve(planner, problem, np.random.default_rng(seed))
                     except PlanningError:  # a sampling planner out of budget: a miss, not a crash
                         ts.append(time.perf_counter() - t0)
+                        cpus.append(time.process_time() - c0)
                         continue
+                    cpus.append(time.process_time() - c0)
                     ts.append(plan.metrics.planning_time_s)
                     cs.append(problem.cost_s(plan.path))
                 pair_times.append(float(np.median(ts)))
+                pair_cpu.append(float(np.median(cpus)))
                 pair_costs.append(float(np.median(cs)) if cs else None)
                 pair_solved.append(len(cs))
             costs[alg] = pair_costs
@@ -292,6 +303,8 @@ def fine_maps_section(args) -> dict:
                 "median_s": round(float(np.median(pair_times)), 4),
                 "max_s": round(float(np.max(pair_times)), 4),
                 "pair_median_s": [round(t, 4) for t in pair_times],
+                "median_cpu_s": round(float(np.median(pair_cpu)), 4),
+                "pair_median_cpu_s": [round(t, 4) for t in pair_cpu],
                 "pair_cost_s": [None if c is None else round(c, 6) for c in pair_costs],
                 "runs_per_pair": runs,
                 "pair_solved": pair_solved,
@@ -310,6 +323,7 @@ def fine_maps_section(args) -> dict:
         row["load_1min"] = round(os.getloadavg()[0], 2)
         out[name] = row
         print(json.dumps({name: row}), file=sys.stderr, flush=True)
+    out["load_average_end"] = list(os.getloadavg())
     return out
 
 
