@@ -55,12 +55,13 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from planner.geometry.collision import segment_valid_compiled
+from planner.geometry.clearcells import segment_valid_quick, tables
 from planner.geometry.gridfield import cell_field, point_distances
 from planner.geometry.sightlines import STACK, Sightlines, might_see
 from planner.motion import rest_to_rest_duration_s, turn_duration_s
 from planner.problem import Problem
 from planner.reference.visibility import graph_points
+from planner.search.coarse import coarsen, coarsening
 
 MODE_LENGTH, MODE_EQ33, MODE_EXECUTED = 0, 1, 2
 GUIDED_WEIGHT = 1.1  # weight of the grid-distance order of the first, bounding pass
@@ -170,11 +171,11 @@ def _dominated(k, k_theta, k_g, k_next, theta, g, mode, lim, tab):
 
 
 @numba.njit(cache=True, inline="always")
-def _valid(blocked, s, c, tol, pts, u, w):
+def _valid(blocked, clear, deep, s, c, tol, pts, u, w):
     """The exact kernel on u-w, in the reference's orientation (lower index first), so every
     decision is bit-for-bit the one the full visibility graph makes."""
     a, b = (u, w) if u < w else (w, u)
-    return segment_valid_compiled(blocked, s, c, tol, pts[a, 0], pts[a, 1], pts[b, 0], pts[b, 1])
+    return segment_valid_quick(blocked, clear, deep, s, c, tol, pts[a, 0], pts[a, 1], pts[b, 0], pts[b, 1])
 
 
 @numba.njit(cache=True)
@@ -307,8 +308,8 @@ def _heap_pop(heap, pos, key, hn):
 
 
 @numba.njit(cache=True)
-def _search(pts, goal, blocked, blocked_t, runs, s, c, tol, reg_ptr, reg_idx, mode, lim, hv, hq, weight,
-            bound):
+def _search(pts, goal, blocked, blocked_t, clear, deep, runs, s, c, tol, reg_ptr, reg_idx, mode, lim, hv, hq,
+            weight, bound):
     """A* over directed-edge states (module docstring). Returns (vertices, cost, stats).
 
     States are queued by g + weight * hq (hq[v] per vertex); moves with g + hv >= bound are
@@ -519,7 +520,7 @@ def _search(pts, goal, blocked, blocked_t, runs, s, c, tol, reg_ptr, reg_idx, mo
         live = not _dominated(kept_first[w], k_theta, k_g, k_next, theta, g, mode, lim, tab)
         if live:
             tests += 1
-            live = _valid(blocked, s, c, tol, pts, st_tail[sid], w)
+            live = _valid(blocked, clear, deep, s, c, tol, pts, st_tail[sid], w)
         if live and w == goal:
             best = sid
             break
@@ -597,6 +598,27 @@ def _heuristic(dists, goal, mode, lim):
     return out
 
 
+def _guide_distances(problem: Problem, sight: Sightlines) -> np.ndarray:
+    """Each vertex's grid distance to the goal [m], the first pass's order (`planner.geometry.gridfield`).
+
+    On a large fine grid (`planner.search.coarse.coarsening` k > 1) the field is taken over the
+    k-times coarsened occupancy (a coarse cell is blocked when any of its fine cells is): k^2
+    times fewer cells, and a guide need not be exact, since it only orders the pass that finds
+    the bound (any corner path's cost bounds the exact pass). A corner lies at least c from
+    every blocked cell and a coarse cell is at most c / 2 wide, so the coarse cell holding it is
+    free. Falls back to the fine field when the goal's coarse cell is blocked."""
+    s = problem.grid.cell_size_m
+    k = coarsening(problem)
+    if k > 1:
+        blocked, size = coarsen(sight.blocked, k), k * s
+        row = min(int(problem.goal[1] / size), blocked.shape[0] - 1)
+        col = min(int(problem.goal[0] / size), blocked.shape[1] - 1)
+        if not blocked[row, col]:
+            return point_distances(cell_field(blocked, row, col), blocked, size, sight.points)
+    gi, gj = problem.grid.cell_of(*problem.goal)
+    return point_distances(cell_field(sight.blocked, gj - 1, gi - 1), sight.blocked, s, sight.points)
+
+
 def search(problem: Problem, objective: str | None = None) -> CornerPath | None:
     """The best corner-bend path for `objective` ("eq33", "executed", "length"; default the
     problem's), or None when the corners do not connect start and goal.
@@ -616,11 +638,10 @@ def search(problem: Problem, objective: str | None = None) -> CornerPath | None:
     sight = Sightlines(blocked, s, c, points)
     lim = problem.limits.as_array()
     hv = _heuristic(np.hypot(*(sight.points - sight.points[1]).T), 1, mode, lim)
-    args = (sight.points, 1, sight.blocked, sight.blocked_t, sight.runs, s, c, tol, sight.reg_ptr,
-            sight.reg_idx, mode, lim, hv)
-    gi, gj = problem.grid.cell_of(*problem.goal)
-    field = cell_field(sight.blocked, gj - 1, gi - 1)
-    hq = _heuristic(point_distances(field, sight.blocked, s, sight.points), 1, mode, lim)
+    clear, deep = tables(problem.collision)
+    args = (sight.points, 1, sight.blocked, sight.blocked_t, clear, deep, sight.runs, s, c, tol,
+            sight.reg_ptr, sight.reg_idx, mode, lim, hv)
+    hq = _heuristic(_guide_distances(problem, sight), 1, mode, lim)
     verts, first, _ = _search(*args, hq, GUIDED_WEIGHT, np.inf)
     if len(verts) == 0 or not np.isfinite(first):
         verts, first, _ = _search(*args, hv, GREEDY_WEIGHT, np.inf)

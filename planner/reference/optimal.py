@@ -34,7 +34,8 @@ from planner.motion import rest_to_rest_duration_s, turn_duration_s
 from planner.problem import Path, Problem
 from planner.reference import cornergraph, refine
 from planner.reference.visibility import VisibilityGraph, visibility_graph
-from planner.search.astar import cells_to_path, grid_path, warm_up_kernels
+from planner.search.astar import cells_to_path, grid_path, move_table, warm_up_kernels
+from planner.search.coarse import Coarse, coarse_problem, coarsening, fine_route
 from planner.search.prune import prune, remove_collinear_cells
 
 
@@ -117,17 +118,64 @@ def route_key_nodes(problem: Problem) -> list[np.ndarray]:
     """Grid routes for the refinement to start from besides the corner path: A*'s pruned path
     and, on fine maps (cells smaller than the clearance), the few-bend route of
     `planner.search.heading_astar`, which goes round clusters of small obstacles that A* threads
-    between, and whose bends the refinement can then move off the corners."""
+    between, and whose bends the refinement can then move off the corners.
+
+    On a large fine grid (`planner.search.coarse.coarsening` > 1) both routes are searched on
+    the conservatively coarsened grid, A* at k and the few-bend route at 2 k cells per side, as
+    APSO's start routes are; the fine grid is searched only for a route the coarsening loses. The
+    routes are only starting points of the refinement, so this changes which local optimum it
+    may reach, never the validity of the result (every route is checked by the fine kernel)."""
+    k = coarsening(problem)
+    if k > 1:
+        seeds = _coarse_route_key_nodes(problem, k)
+        if seeds is not None:
+            return seeds
+    return _fine_route_key_nodes(problem)
+
+
+def _fine_route_key_nodes(problem: Problem) -> list[np.ndarray]:
+    """`route_key_nodes` searched on the problem's own grid."""
     from planner.search.heading_astar import heading_grid_path
 
+    ok = move_table(problem)  # both searches read it
     try:
-        seeds = [grid_key_nodes(problem)]
+        seeds = [grid_key_nodes(problem, grid_path(problem, ok))]
     except NoPathFound:  # the corners pass where the 8-connected grid cannot
         return []
     if problem.grid.cell_size_m < problem.clearance_m:
-        cells = heading_grid_path(problem)
+        cells = heading_grid_path(problem, moves_ok=ok)
         if cells is not None:
             seeds.append(grid_key_nodes(problem, cells))
+    return seeds
+
+
+def _coarse_seed(problem: Problem, coarse: Coarse | None, cells_of) -> np.ndarray | None:
+    """The fine key nodes of a route `cells_of(route problem)` on `coarse`, or None when there is
+    no coarse problem, no route or the fine kernel rejects it."""
+    if coarse is None:
+        return None
+    try:
+        cells = cells_of(coarse.problem)
+    except NoPathFound:  # a corridor the coarsening closed
+        return None
+    if cells is None:
+        return None
+    centres = cells_to_path(coarse.problem, remove_collinear_cells(cells))
+    pts = fine_route(problem, coarse, centres)
+    return None if pts is None else prune(pts, problem.collision)
+
+
+def _coarse_route_key_nodes(problem: Problem, k: int) -> list[np.ndarray] | None:
+    """`route_key_nodes` on the grids coarsened k and 2 k times; None when A*'s coarse route fails."""
+    from planner.search.heading_astar import heading_grid_path
+
+    first = _coarse_seed(problem, coarse_problem(problem, k), grid_path)
+    if first is None:
+        return None
+    seeds = [first]
+    other = _coarse_seed(problem, coarse_problem(problem, 2 * k), heading_grid_path)
+    if other is not None:
+        seeds.append(other)
     return seeds
 
 

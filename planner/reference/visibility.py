@@ -40,9 +40,11 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from planner.geometry.clearcells import blocked_in, point_deep, summed_area, tables
 from planner.geometry.collision import segment_valid_compiled
 from planner.problem import Problem
 
+QUICK_MIN_C = 1e-6  # below this clearance [m] every corner goes to the kernel
 COINCIDENT_TOLS = 4.0  # lattice lines closer than this many kernel tolerances are one line
 
 
@@ -99,12 +101,21 @@ def _is_wall(blocked, s, c, tol, x, y, r):
 
 
 @numba.njit(cache=True)
-def _bend_corners(blocked, s, c, tol, r):
-    """Valid grown-cell corners that are not on a straight wall, in cell order (may repeat)."""
+def _bend_corners(blocked, deep, s, c, tol, r):
+    """Valid grown-cell corners that are not on a straight wall, in cell order (may repeat).
+
+    Two cheap tests reject most corners before the kernel is asked, each only where the kernel
+    would reject them too: the corner lies in a `deep` cell (`planner.geometry.clearcells`), or
+    a blocked cell lies in the m x m block diagonally beyond the corner (offsets 1..m along both
+    axes, m = max(1, floor(2 c / s - 1/2))), whose grown square then holds the corner strictly
+    inside, by at least min(c, 1.5 s) >> tol on both axes. Skipped at c <= `QUICK_MIN_C`."""
     h, w = blocked.shape
     out = np.empty((4 * int(blocked.sum()) + 1, 2))
     n = 0
     half = 0.5 * s + c
+    quick = c > QUICK_MIN_C
+    m = max(1, int(2.0 * c / s - 0.5))
+    sat = summed_area(blocked) if quick else np.zeros((1, 1), dtype=np.int64)
     for row in range(h):
         for q in range(w):
             if not blocked[row, q]:
@@ -116,6 +127,14 @@ def _bend_corners(blocked, s, c, tol, r):
                 sy = -1.0 if k < 2 else 1.0
                 x = cx + sx * half
                 y = cy + sy * half
+                if quick:
+                    rd, qd = row + int(sy), q + int(sx)  # the diagonal neighbour, the usual culprit
+                    if 0 <= rd < h and 0 <= qd < w and blocked[rd, qd]:
+                        continue
+                    r0, r1 = (row + 1, row + m) if sy > 0 else (row - m, row - 1)
+                    q0, q1 = (q + 1, q + m) if sx > 0 else (q - m, q - 1)
+                    if blocked_in(sat, r0, r1, q0, q1) > 0 or point_deep(deep, s, x, y):
+                        continue
                 if not _ok(blocked, s, c, tol, x, y, x, y):
                     continue
                 if _is_wall(blocked, s, c, tol, x, y, r):
@@ -143,7 +162,8 @@ def _one_of_each(pts: np.ndarray, extent: float) -> np.ndarray:
 def bend_corners(problem: Problem) -> np.ndarray:
     """(k, 2) valid grown-cell corners where a path may bend (module docstring), sorted."""
     blocked, s, c, tol = problem.collision.arrays
-    pts = _bend_corners(blocked, s, c, tol, probe_m(s, c, tol))
+    deep = tables(problem.collision)[1]
+    pts = _bend_corners(blocked, deep, s, c, tol, probe_m(s, c, tol))
     return _one_of_each(pts, max(problem.grid.size_m))
 
 
