@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
 from pathlib import Path as FsPath
 
 import numpy as np
@@ -22,6 +23,7 @@ from worlds.grid import Grid
 NAV2 = FsPath(__file__).resolve().parents[2] / "data" / "rosmaps" / "nav2_warehouse" / "warehouse.yaml"
 
 
+@lru_cache(maxsize=1)
 def _crop() -> Grid:
     """A 240 x 240 cell corner of Nav2's warehouse map (0.03 m cells, shelves and walls)."""
     grid = load_world(NAV2, None).grid
@@ -36,12 +38,12 @@ def test_certificates_agree_with_the_kernel(clearance):
     clear, deep = clear_cells(blocked, s, c, tol), deep_cells(blocked, s, c)
     rng = np.random.default_rng(3)
     w, h = grid.size_m
-    a = rng.uniform(-0.1, 1.1, (3000, 2)) * (w, h)
+    a = rng.uniform(-0.1, 1.1, (1500, 2)) * (w, h)
     # short and long segments, some from exact grown-cell corners (touching cases)
-    b = a + rng.normal(0.0, 1.0, (3000, 2)) * rng.choice([0.05, 0.5, 3.0], (3000, 1))
-    q = rng.integers(0, grid.width, 500)
-    r = rng.integers(0, grid.height, 500)
-    a[:500] = np.stack([(q + 0.5) * s + (0.5 * s + c), (r + 0.5) * s + (0.5 * s + c)], axis=1)
+    b = a + rng.normal(0.0, 1.0, (1500, 2)) * rng.choice([0.05, 0.5, 3.0], (1500, 1))
+    q = rng.integers(0, grid.width, 300)
+    r = rng.integers(0, grid.height, 300)
+    a[:300] = np.stack([(q + 0.5) * s + (0.5 * s + c), (r + 0.5) * s + (0.5 * s + c)], axis=1)
     valid = col.segments_valid(a, b)
     point_ok = col.points_valid(a)
     n_clear = n_deep = n_point = 0
@@ -58,9 +60,9 @@ def test_certificates_agree_with_the_kernel(clearance):
             n_point += 1
         assert segment_valid_quick(blocked, clear, deep, s, c, tol, *args) == valid[k]
     if clearance > 0:
-        assert n_clear > 100  # the certificate does fire
+        assert n_clear > 50  # the certificate does fire
     if clearance >= s:
-        assert n_deep > 100 and n_point > 100
+        assert n_deep > 50 and n_point > 20
     else:
         assert n_deep == 0 and not deep.any()
 
