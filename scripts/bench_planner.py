@@ -215,8 +215,10 @@ def sampling_paper_section(args) -> dict:
 def fine_maps_section(args) -> dict:
     """Every planner of `--fine-algorithms` on `--fine-maps` at the clearance: `--pairs` far-apart
     pairs (`far_apart_cells`, pair k from seed k) x `--fine-seeds` planner seeds. Per map and
-    planner: the median over pairs of each pair's median time, and the max; per pair the median
-    cost (Eq. 33 / the problem's objective) and, for every planner but `optimal`, its gap to
+    planner: the median over pairs of each pair's median time, and the max, and the same of the
+    CPU time of the whole `solve` call (`cpu_median_s`, `pair_cpu_s`: `time.process_time`, which
+    a shared machine's load inflates far less than the wall time); per pair the median cost
+    (Eq. 33 / the problem's objective) and, for every planner but `optimal`, its gap to
     `optimal`'s cost on that pair in per cent."""
     out: dict = {
         "clearance_m": args.clearance, "pairs": args.pairs, "seeds": args.fine_seeds,
@@ -232,21 +234,28 @@ def fine_maps_section(args) -> dict:
         row: dict = {"size": [grid.width, grid.height], "cell_size_m": grid.cell_size_m}
         costs: dict = {}
         for alg in args.fine_algorithms.split(","):
-            pair_times, pair_costs = [], []
+            pair_times, pair_cpu, pair_costs = [], [], []
             once = alg in args.once.split(",")
             for problem in problems:
-                ts, cs = [], []
+                ts, cpu, cs = [], [], []
                 for seed in range(1 if once else args.fine_seeds):
-                    plan = solve(make_planner(alg), problem, np.random.default_rng(seed))
+                    planner = make_planner(alg)
+                    planner.warm_up(problem)  # solve warms up too; this keeps compiling out of the CPU time
+                    t0 = time.process_time()
+                    plan = solve(planner, problem, np.random.default_rng(seed))
+                    cpu.append(time.process_time() - t0)
                     ts.append(plan.metrics.planning_time_s)
                     cs.append(problem.cost_s(plan.path))
                 pair_times.append(float(np.median(ts)))
+                pair_cpu.append(float(np.median(cpu)))
                 pair_costs.append(float(np.median(cs)))
             costs[alg] = pair_costs
             row[alg] = {
                 "median_s": round(float(np.median(pair_times)), 4),
                 "max_s": round(float(np.max(pair_times)), 4),
                 "pair_median_s": [round(t, 4) for t in pair_times],
+                "cpu_median_s": round(float(np.median(pair_cpu)), 4),
+                "pair_cpu_s": [round(t, 4) for t in pair_cpu],
                 "pair_cost_s": [round(c, 6) for c in pair_costs],
             }
         if "optimal" in costs:
