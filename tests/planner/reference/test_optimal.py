@@ -186,3 +186,23 @@ def test_refined_optimum_is_never_worse_than_the_corner_optimum(objective):
         graph = solve(OptimalGraph(), p, np.random.default_rng(0)).path
         refined = solve(Optimal(), p, np.random.default_rng(0)).path
         assert p.cost_s(refined) <= p.cost_s(graph)
+
+
+def test_route_seeds_on_a_large_fine_map_come_from_the_coarse_grid():
+    """On Nav2's warehouse (1.7 M cells of 0.03 m, c = 0.25 m) the refinement's extra start routes
+    are searched on the coarsened grid: both are found, run from start to goal, and are valid."""
+    from planner.reference.optimal import route_key_nodes
+    from planner.search.coarse import coarsening
+    from worlds.catalog import load_world
+    from worlds.generate import far_apart_cells
+
+    root = __import__("pathlib").Path(__file__).resolve().parents[2]
+    grid = load_world(root / "data" / "rosmaps" / "nav2_warehouse" / "warehouse.yaml", None).grid
+    s, g = far_apart_cells(grid, np.random.default_rng(2), 0.25)
+    problem = Problem.from_cells(grid, s, g, 0.25)
+    assert coarsening(problem) == 4
+    seeds = route_key_nodes(problem)
+    assert len(seeds) == 2
+    for nodes in seeds:
+        assert np.array_equal(nodes[0], problem.start) and np.array_equal(nodes[-1], problem.goal)
+        assert problem.collision.path_valid(nodes)
