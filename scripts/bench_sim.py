@@ -65,18 +65,18 @@ RUN_TARGET = {"wall_s": 3.0, "max_rss_mb": 250.0}  # issue 17: `apso run` on the
 
 def cli_run(case: Case, repeats: int) -> dict:
     """`apso run` as a user runs it (a fresh process, recording on): median wall time and the
-    peak resident memory of each process, and where the time went from its own JSON: planning
-    (Eq. 32), world build, physics and control loop, the rest (imports, map loading, problem set-up,
-    timing, the recording)."""
+    peak resident memory of each process; and, from as many fresh processes of
+    `scripts/run_phases.py` (the same command with timers around its stages, interleaved with
+    the plain runs), where the time goes: imports, map load, kernel load, plan, world build,
+    physics, recording, write, other (medians per stage, wall and CPU seconds)."""
     script = Path(sys.executable).with_name("apso")
     cmd = [str(script)] if script.exists() else [sys.executable, "-m", "sim.cli"]
+    phases_cmd = [sys.executable, str(ROOT / "scripts" / "run_phases.py")]
     grid = case.grid
-    walls, rss, parts = [], [], []
+    walls, rss, phase_runs = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(repeats):
-            world = str(NAV2) if case.name == "nav2_warehouse" else case.name
-            args = cmd + ["run", "--world", world, "--start", "{},{}".format(*case.start),
-                          "--goal", "{},{}".format(*case.goal), "--rrd", str(Path(tmp) / "run.rrd"), "--json"]
+            args = cmd + _cli_args(case, str(Path(tmp) / "run.rrd"))
             t0 = time.perf_counter()
             proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
             out = proc.stdout.read()
@@ -84,13 +84,15 @@ def cli_run(case: Case, repeats: int) -> dict:
             wall = time.perf_counter() - t0
             if status != 0:
                 raise SystemExit(f"apso run failed (status {status}): {' '.join(args)}")
-            data = json.loads(out)
+            json.loads(out)
             walls.append(wall)
             rss.append(usage.ru_maxrss / 1024)  # KB on Linux
-            ex = data["execution"]
-            plan_s = data["metrics"]["planning_time_s"]
-            physics_s = ex["simulated_s"] / ex["real_time_factor"]
-            parts.append({"planning_s": plan_s, "execute_s": physics_s, "rest_s": wall - plan_s - physics_s})
+            t0 = time.perf_counter()
+            done = subprocess.run(phases_cmd + _cli_args(case, str(Path(tmp) / "phases.rrd")),
+                                  capture_output=True, text=True, check=True)
+            ph = json.loads(done.stdout)
+            ph["process_wall_s"] = time.perf_counter() - t0  # + interpreter start-up and exit
+            phase_runs.append(ph)
     med = statistics.median
     return {
         "name": case.name,
@@ -98,12 +100,23 @@ def cli_run(case: Case, repeats: int) -> dict:
         "repeats": repeats,
         "wall_s": med(walls),
         "max_rss_mb": med(rss),
-        "breakdown_s": {k: med([q[k] for q in parts]) for k in parts[0]},
+        "phases_s": {k: med([q["phases_s"][k] for q in phase_runs]) for k in phase_runs[0]["phases_s"]},
+        "phases_cpu_s": {
+            k: med([q["phases_cpu_s"][k] for q in phase_runs]) for k in phase_runs[0]["phases_cpu_s"]
+        },
+        "phases_process_wall_s": med([q["process_wall_s"] for q in phase_runs]),
+        "phases_peak_rss_mb_after": phase_runs[-1]["peak_rss_mb_after"],
         "samples_wall_s": walls,
         "samples_max_rss_mb": rss,
         "target": RUN_TARGET,
         "meets_target": med(walls) <= RUN_TARGET["wall_s"] and med(rss) <= RUN_TARGET["max_rss_mb"],
     }
+
+
+def _cli_args(case: Case, rrd: str) -> list[str]:
+    world = str(NAV2) if case.name == "nav2_warehouse" else case.name
+    return ["run", "--world", world, "--start", "{},{}".format(*case.start),
+            "--goal", "{},{}".format(*case.goal), "--rrd", rrd, "--json"]
 
 
 def rack_grid(size: int = 400, margin: int = 6) -> Grid:

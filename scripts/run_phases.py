@@ -1,0 +1,111 @@
+"""Where the wall time of one `apso run` goes, stage by stage, in a fresh process.
+
+    python scripts/run_phases.py run --world FILE --start i,j --goal i,j --rrd FILE --json
+
+Runs the real command (`sim.cli.main`) with timers wrapped around its stages and prints one
+JSON object: wall and CPU seconds per stage and the peak resident memory after each.
+`scripts/bench_sim.py --cli-runs` starts it beside the plain `apso run` processes it times.
+This file imports nothing heavy at the top, so its `imports` stage is what the command pays.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+
+def _peak_mb() -> float:
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KB on Linux
+
+
+def phases(cli_args: list[str]) -> dict:
+    """Run `apso run` (sim.cli.main, the real command) in this process with timers wrapped around
+    its stages, and return where the wall time went and the peak memory after each stage.
+
+    Stages: imports (the modules the command imports, loaded up front), map load
+    (`load_world`), kernel load (the planner's `warm_up`: numba's cache), plan (`plan`, Eq. 32),
+    world build and physics (the run's own `build_time_s` and stepping-loop `wall_time_s`),
+    recording (the `_log_*` calls: building and sending rerun's components), write (the rest of
+    `write_recording`: opening the file with its blueprint, flushing it to disk), other (argument
+    parsing, ruckig timing, the report and JSON). Import time the stages trigger lazily counts in
+    the stage.
+    """
+    import functools
+    import io
+    from contextlib import redirect_stdout
+
+    t_start, c_start = time.perf_counter(), time.process_time()
+    wall: dict[str, float] = {}
+    cpu: dict[str, float] = {}
+    peak: dict[str, float] = {}
+
+    def timed(owner, attr: str, name: str):
+        original = getattr(owner, attr)
+
+        @functools.wraps(original)
+        def wrapper(*a, **k):
+            t0, c0 = time.perf_counter(), time.process_time()
+            try:
+                return original(*a, **k)
+            finally:
+                wall[name] = wall.get(name, 0.0) + time.perf_counter() - t0
+                cpu[name] = cpu.get(name, 0.0) + time.process_time() - c0
+                peak[name] = _peak_mb()
+
+        setattr(owner, attr, wrapper)
+
+    import pybullet  # noqa: F401
+    import rerun  # noqa: F401
+
+    import planner.base
+    import planner.swarm.apso
+    import sim.cli
+    import sim.execute
+    import sim.pipeline
+    import sim.recording
+    import worlds.catalog
+
+    wall["imports"] = time.perf_counter() - t_start
+    cpu["imports"] = time.process_time() - c_start
+    peak["imports"] = _peak_mb()
+    timed(worlds.catalog, "load_world", "map_load")
+    timed(planner.swarm.apso.APSO, "warm_up", "kernel_load")
+    timed(planner.swarm.apso.APSO, "plan", "plan")
+    timed(sim.pipeline, "execute", "execute")
+    timed(sim.recording, "write_recording", "write_recording")
+    logs = ("_log_properties", "_log_summary", "_log_static", "_log_top_down", "_log_series", "_log_nodes")
+    for name in logs:
+        timed(sim.recording, name, "recording")
+    out = io.StringIO()
+    with redirect_stdout(out):
+        code = sim.cli.main(cli_args)
+    total, total_cpu = time.perf_counter() - t_start, time.process_time() - c_start
+    if code != 0:
+        raise SystemExit(f"apso run failed (status {code})")
+    ex = json.loads(out.getvalue())["execution"]
+    phases = {k: wall.get(k, 0.0) for k in ("imports", "map_load", "kernel_load", "plan")}
+    phases["world_build"] = ex["build_time_s"]  # floor, shelves and walls, the robot, its settling
+    phases["physics"] = wall["execute"] - ex["build_time_s"]  # the stepping loop and its samples
+    phases["recording"] = wall.get("recording", 0.0)
+    phases["write"] = wall["write_recording"] - phases["recording"]
+    phases["other"] = total - sum(phases.values())
+    phases_cpu = {k: cpu.get(k, 0.0) for k in ("imports", "map_load", "kernel_load", "plan")}
+    phases_cpu["world_build_and_physics"] = cpu["execute"]
+    phases_cpu["recording"] = cpu.get("recording", 0.0)
+    phases_cpu["write"] = cpu["write_recording"] - phases_cpu["recording"]
+    phases_cpu["other"] = total_cpu - sum(phases_cpu.values())
+    return {
+        "in_process_s": total,
+        "in_process_cpu_s": total_cpu,
+        "phases_s": phases,
+        "phases_cpu_s": phases_cpu,
+        "peak_rss_mb_after": peak,
+    }
+
+
+if __name__ == "__main__":
+    json.dump(phases(sys.argv[1:]), sys.stdout)
+    sys.stdout.write("\n")
