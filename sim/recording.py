@@ -39,6 +39,9 @@ view above the top-down 2-D map, beside the summary, the time series and the eve
 
 from __future__ import annotations
 
+import importlib.abc
+import sys
+from contextlib import contextmanager
 from pathlib import Path as FsPath
 
 import numpy as np
@@ -52,7 +55,7 @@ from sim.execute import Execution
 from sim.provenance import git_revision, package_versions
 from sim.run_report import eq33_split, node_times, overhead_split
 from sim.settle import node_settle_s
-from sim.world import SHELF_RGBA, WALL_RGBA, merge_rectangles, shelf_boxes, wall_boxes
+from sim.world import SHELF_RGBA, WALL_RGBA, grid_rectangles, shelf_boxes, wall_boxes
 from worlds.grid import Grid
 
 TIMELINE = "sim_time"
@@ -103,6 +106,35 @@ def check_writable(path: str | FsPath) -> FsPath:
     if not existed:
         path.unlink()
     return path
+
+
+class _NoPandas(importlib.abc.MetaPathFinder):
+    """Finds no pandas (see `pandas_hidden`)."""
+
+    def find_spec(self, name, path=None, target=None):
+        if name == "pandas" or name.startswith("pandas."):
+            raise ModuleNotFoundError(f"No module named {name!r} (hidden while recording)", name=name)
+        return None
+
+
+@contextmanager
+def pandas_hidden():
+    """Within the context, `import pandas` fails, unless pandas is loaded already.
+
+    rerun converts every component with pyarrow, and pyarrow's first conversion of a numpy array
+    probes whether pandas is installed by importing it (to recognise pandas inputs): about 0.3 s
+    and 45 MB that a recording of numpy arrays never uses. The probe's answer is kept for the
+    process; pyarrow's explicit pandas calls (`to_pandas`) import pandas again when asked.
+    """
+    if "pandas" in sys.modules:
+        yield
+        return
+    finder = _NoPandas()
+    sys.meta_path.insert(0, finder)
+    try:
+        yield
+    finally:
+        sys.meta_path.remove(finder)
 
 
 def _rgba(c) -> list[int]:
@@ -216,28 +248,35 @@ def write_recording(
     rec = rr.RecordingStream("apso_warehouse", recording_id=recording_id, send_properties=False)
     rec.set_log_time_enabled(False)  # sim time only: nothing on the wall-clock timelines
     rec.set_log_tick_enabled(False)
-    (x0, y0), (w, h) = grid.origin_m, grid.size_m
     duration = max(execution.simulated_s, trajectory.duration_s)
     try:  # a write that fails (a full disk, /dev/full) is one error naming the file
-        rec.save(path, default_blueprint=blueprint(duration, (x0, y0, x0 + w, y0 + h)))
-        try:
-            origin = np.array(grid.origin_m, dtype=float)
-            _log_properties(rec, trajectory, execution, properties or {}, clearance_m)
-            _log_summary(rec, trajectory, execution, origin, properties or {}, clearance_m, report,
-                         tolerances)
-            _log_static(rec, grid, trajectory, footprint_radius_m, origin)
-            _log_top_down(rec, grid, trajectory, execution, origin, clearance_m)
-            _log_series(rec, execution, origin, NAV2_CLIP_FACTOR * duration)
-            _log_nodes(rec, trajectory, execution, origin, tolerances)
-        finally:
-            rec.flush()
-            rec.disconnect()
+        with pandas_hidden():
+            _write_all(rec, path, grid, trajectory, execution, footprint_radius_m, properties or {},
+                       clearance_m, report, tolerances, duration)
     except (RuntimeError, OSError) as exc:
         if path.is_file():
             path.unlink()  # half a recording is no recording
         reason = " ".join(str(exc).split()) or type(exc).__name__
         raise RecordingPathError(f"cannot write the recording {str(path)!r}: {reason}") from None
     return path
+
+
+def _write_all(rec, path, grid, trajectory, execution, radius, properties, clearance_m, report,
+               tolerances, duration) -> None:
+    """Every entity of the module docstring, then flush the file."""
+    (x0, y0), (w, h) = grid.origin_m, grid.size_m
+    rec.save(path, default_blueprint=blueprint(duration, (x0, y0, x0 + w, y0 + h)))
+    try:
+        origin = np.array(grid.origin_m, dtype=float)
+        _log_properties(rec, trajectory, execution, properties, clearance_m)
+        _log_summary(rec, trajectory, execution, origin, properties, clearance_m, report, tolerances)
+        _log_static(rec, grid, trajectory, radius, origin)
+        _log_top_down(rec, grid, trajectory, execution, origin, clearance_m)
+        _log_series(rec, execution, origin, NAV2_CLIP_FACTOR * duration)
+        _log_nodes(rec, trajectory, execution, origin, tolerances)
+    finally:
+        rec.flush()
+        rec.disconnect()
 
 
 def position_error_m(execution: Execution) -> np.ndarray:
@@ -451,7 +490,7 @@ def _log_top_down(rec, grid: Grid, trajectory: Trajectory, ex: Execution, origin
     rec.log("top/y_up/occupancy", rr.Image(image, color_model="L", draw_order=-10.0), static=True)
     if clearance_m is not None and clearance_m > 0:
         c = float(clearance_m)
-        rects = np.array(merge_rectangles(grid.blocked), dtype=float).reshape(-1, 4) * s
+        rects = np.array(grid_rectangles(grid), dtype=float).reshape(-1, 4) * s
         mins = rects[:, :2] - c + origin
         sizes = rects[:, 2:] + 2 * c
         w, h = grid.size_m

@@ -24,6 +24,7 @@ The bodies carry no visual shapes: the run is headless, and the recording draws 
 from __future__ import annotations
 
 import time
+import weakref
 from dataclasses import dataclass
 
 import numba
@@ -94,11 +95,24 @@ def _merge(blocked):
     return out[:n]
 
 
+_RECTANGLES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def grid_rectangles(grid: Grid) -> list[tuple[int, int, int, int]]:
+    """`merge_rectangles(grid.blocked)`, merged once per grid: a recorded run needs them three
+    times (the world's shelves, the recording's boxes and its clearance band), and a grid's
+    `blocked` is read-only, so the answer cannot go stale."""
+    rects = _RECTANGLES.get(grid)
+    if rects is None:
+        rects = _RECTANGLES[grid] = merge_rectangles(grid.blocked)
+    return list(rects)
+
+
 def shelf_boxes(grid: Grid, height_m: float = SHELF_HEIGHT_M) -> list[Box]:
     """One box per merged rectangle of blocked cells, in the grid frame [m]."""
     s = grid.cell_size_m
     out = []
-    for c, r, w, h in merge_rectangles(grid.blocked):
+    for c, r, w, h in grid_rectangles(grid):
         centre = ((c + w / 2) * s, (r + h / 2) * s, height_m / 2)
         out.append(Box(centre, (w * s / 2, h * s / 2, height_m / 2)))
     return out

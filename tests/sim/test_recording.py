@@ -263,3 +263,35 @@ def test_recording_answers_the_first_hour_questions(recorded):
     dz = pos[2] - target[2]
     horizontal = np.hypot(pos[0] - target[0], pos[1] - target[1])
     assert 35 < np.degrees(np.arctan2(dz, horizontal)) < 75  # from above, at an angle
+
+
+RECORD_IN_A_FRESH_PROCESS = """
+import sys
+import numpy as np
+from controller.timing import parameterise
+from planner.problem import Path
+from sim.execute import execute
+from sim.recording import write_recording
+from worlds.grid import Grid
+blocked = np.zeros((6, 6), bool)
+blocked[1:4, 2] = True
+grid = Grid(blocked)
+tr = parameterise(Path(np.array([[0.5, 0.5], [4.5, 0.5], [4.5, 4.5]])))
+write_recording(sys.argv[1], grid, tr, execute(grid, tr), clearance_m=0.25)
+print("pandas" in sys.modules)
+import pyarrow as pa
+print(type(pa.array([1.0, 2.0]).to_pandas()).__name__)  # explicit pandas use still works
+"""
+
+
+def test_a_recording_never_imports_pandas(tmp_path):
+    """pyarrow's probe for pandas (0.3 s, 45 MB) is kept out of a recording; a later explicit
+    `to_pandas` still imports pandas, and the file reads back."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "fresh.rrd"
+    done = subprocess.run([sys.executable, "-c", RECORD_IN_A_FRESH_PROCESS, str(out)],
+                          capture_output=True, text=True, timeout=300, check=True)
+    assert done.stdout.split() == ["False", "Series"]
+    assert any(c.entity_path == "/world/shelves" for c in chunks(out))

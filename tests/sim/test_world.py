@@ -127,3 +127,15 @@ def test_every_shelf_box_is_solid_on_a_map_with_many_boxes(per_mesh):
         assert np.allclose([pos[2] for pos in positions], 2.1, atol=0.01)
     finally:
         p.disconnect(physicsClientId=client)
+
+
+def test_grid_rectangles_are_merged_once_per_grid():
+    from sim.world import grid_rectangles
+
+    grid = Grid(random_grid(np.random.default_rng(11)))
+    first = grid_rectangles(grid)
+    assert first == merge_rectangles(grid.blocked)
+    first.append((0, 0, 1, 1))  # a caller's list is its own
+    assert grid_rectangles(grid) == merge_rectangles(grid.blocked)
+    other = Grid(~grid.blocked)
+    assert grid_rectangles(other) == merge_rectangles(other.blocked)
