@@ -21,6 +21,15 @@ def _peak_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KB on Linux
 
 
+def _current_mb() -> float:
+    """Resident memory now [MB] (Linux /proc; 0 elsewhere)."""
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * 4096 / 2**20
+    except OSError:
+        return 0.0
+
+
 def phases(cli_args: list[str]) -> dict:
     """Run `apso run` (sim.cli.main, the real command) in this process with timers wrapped around
     its stages, and return where the wall time went and the peak memory after each stage.
@@ -41,6 +50,7 @@ def phases(cli_args: list[str]) -> dict:
     wall: dict[str, float] = {}
     cpu: dict[str, float] = {}
     peak: dict[str, float] = {}
+    now: dict[str, float] = {}
 
     def timed(owner, attr: str, name: str):
         original = getattr(owner, attr)
@@ -54,6 +64,7 @@ def phases(cli_args: list[str]) -> dict:
                 wall[name] = wall.get(name, 0.0) + time.perf_counter() - t0
                 cpu[name] = cpu.get(name, 0.0) + time.process_time() - c0
                 peak[name] = _peak_mb()
+                now[name] = _current_mb()
 
         setattr(owner, attr, wrapper)
 
@@ -71,6 +82,7 @@ def phases(cli_args: list[str]) -> dict:
     wall["imports"] = time.perf_counter() - t_start
     cpu["imports"] = time.process_time() - c_start
     peak["imports"] = _peak_mb()
+    now["imports"] = _current_mb()
     timed(worlds.catalog, "load_world", "map_load")
     timed(planner.swarm.apso.APSO, "warm_up", "kernel_load")
     timed(planner.swarm.apso.APSO, "plan", "plan")
@@ -103,6 +115,7 @@ def phases(cli_args: list[str]) -> dict:
         "phases_s": phases,
         "phases_cpu_s": phases_cpu,
         "peak_rss_mb_after": peak,
+        "rss_mb_after": now,
     }
 
 
