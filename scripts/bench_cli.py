@@ -1,12 +1,15 @@
 """Start-up benchmark: whole-process wall time of the everyday `apso` commands.
 
-    python scripts/bench_cli.py [--repeats 7] [--cold]
+    python scripts/bench_cli.py [--repeats 7] [--cold] [--before-tree DIR]
 
 Each command runs `--repeats` times as a fresh process (warm numba cache, output discarded);
 the figure is the median wall time, printed as one JSON object beside `python -c "import
 numpy"` measured in the same run (the floor any numpy program pays), with the targets of the
 throughput issue. `--cold` also times one run of `apso plan` after deleting the compiled-kernel
 cache (what a first command on a new machine costs), then lets the next runs rebuild it.
+`--before-tree DIR` (a source tree of an older commit, e.g. `git archive OLD | tar -x -C DIR`)
+also times every command from that tree (`python -m sim.cli` with PYTHONPATH=DIR, the same
+interpreter and packages), interleaved with this tree's, and reports both and their ratio.
 """
 
 from __future__ import annotations
@@ -32,10 +35,19 @@ def apso_command() -> list[str]:
     return [str(script)] if script.exists() else [sys.executable, "-m", "sim.cli"]
 
 
-def wall_s(cmd: list[str], cwd: str) -> float:
+def wall_s(cmd: list[str], cwd: str, env: dict | None = None) -> float:
+    return timed(cmd, cwd, env)[0]
+
+
+def timed(cmd: list[str], cwd: str, env: dict | None = None) -> tuple[float, float]:
+    """(wall, CPU = user + system) seconds of one run of `cmd` as a fresh process."""
     t0 = time.perf_counter()
-    subprocess.run(cmd, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
-    return time.perf_counter() - t0
+    proc = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    if status != 0:
+        raise subprocess.CalledProcessError(status, cmd)
+    return wall, usage.ru_utime + usage.ru_stime
 
 
 def clear_kernel_cache() -> int:
@@ -52,29 +64,61 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--cold", action="store_true", help="also time one plan on an empty kernel cache")
+    ap.add_argument("--before-tree", metavar="DIR", default=None,
+                    help="also time the commands from this source tree (an older commit), interleaved")
     args = ap.parse_args(argv)
     apso = apso_command()
-    commands = {
-        "python_import_numpy": [sys.executable, "-c", "import numpy"],
-        "worlds": [*apso, "worlds", "--json"],
-        "plan": [*apso, "plan", "--world", "map1", "--json"],
-        "run": [*apso, "run", "--world", "map1", "--no-rrd", "--json"],
+    subcommands = {
+        "worlds": ["worlds", "--json"],
+        "plan": ["plan", "--world", "map1", "--json"],
+        "run": ["run", "--world", "map1", "--no-rrd", "--json"],
     }
+    # name -> (argv, environment or None)
+    commands: dict[str, tuple[list[str], dict | None]] = {
+        "python_import_numpy": ([sys.executable, "-c", "import numpy"], None)
+    }
+    if args.before_tree is None:
+        commands.update({k: ([*apso, *v], None) for k, v in subcommands.items()})
+    else:  # both trees the same way: `python -m sim.cli`, the tree first on the path
+        before = str(Path(args.before_tree).resolve())
+        if not (Path(before) / "sim" / "cli" / "__init__.py").is_file():
+            raise SystemExit(f"--before-tree {args.before_tree!r} holds no sim/cli package")
+        for label, tree in (("before", before), ("after", str(ROOT))):
+            env = {**os.environ, "PYTHONPATH": tree}
+            for k, v in subcommands.items():
+                commands[f"{k}_{label}"] = ([sys.executable, "-m", "sim.cli", *v], env)
     out: dict = {"command": apso, "repeats": args.repeats, "load_average_1min": os.getloadavg()[0]}
+    if args.before_tree is not None:
+        out["before_tree"] = args.before_tree
     with tempfile.TemporaryDirectory() as tmp:
         cold = None
         if args.cold:
-            cold = {"cache_files_removed": clear_kernel_cache(), "plan_s": wall_s(commands["plan"], tmp)}
-        for cmd in commands.values():
-            wall_s(cmd, tmp)  # one untimed run: caches and page cache warm
+            plan_cmd, plan_env = commands["plan" if args.before_tree is None else "plan_after"]
+            cold = {"cache_files_removed": clear_kernel_cache(), "plan_s": wall_s(plan_cmd, tmp, plan_env)}
+        for cmd, env in commands.values():
+            wall_s(cmd, tmp, env)  # one untimed run: caches and page cache warm
         samples = {name: [] for name in commands}
+        cpu = {name: [] for name in commands}
         for _ in range(args.repeats):  # interleaved, so load hits every command alike
-            for name, cmd in commands.items():
-                samples[name].append(wall_s(cmd, tmp))
+            for name, (cmd, env) in commands.items():
+                w, c = timed(cmd, tmp, env)
+                samples[name].append(w)
+                cpu[name].append(c)
         shutil.rmtree(Path(tmp) / "runs", ignore_errors=True)
+    out["load_average_1min_end"] = os.getloadavg()[0]
     out["median_s"] = {k: round(statistics.median(v), 4) for k, v in samples.items()}
+    out["median_cpu_s"] = {k: round(statistics.median(v), 4) for k, v in cpu.items()}  # user + system
     out["targets_s"] = TARGETS_S
-    out["meets_targets"] = {k: out["median_s"][k] <= t for k, t in TARGETS_S.items()}
+    label = "" if args.before_tree is None else "_after"
+    out["meets_targets"] = {k: out["median_s"][k + label] <= t for k, t in TARGETS_S.items()}
+    if args.before_tree is not None:
+        out["after_over_before"] = {
+            k: round(out["median_s"][f"{k}_after"] / out["median_s"][f"{k}_before"], 4) for k in subcommands
+        }
+        out["after_over_before_cpu"] = {
+            k: round(out["median_cpu_s"][f"{k}_after"] / out["median_cpu_s"][f"{k}_before"], 4)
+            for k in subcommands
+        }
     out["samples_s"] = {k: [round(x, 4) for x in v] for k, v in samples.items()}
     if cold is not None:
         out["cold_cache"] = cold

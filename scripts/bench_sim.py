@@ -21,7 +21,11 @@ Maps:
   scenario row with the longest optimal length (row 233 of the random scenarios, 381 m), APSO.
 - `nav2_warehouse`: Nav2's warehouse.yaml (1006 x 1674 cells of 0.03 m), cells (771, 135) ->
   (634, 1566), APSO; with `--cli-runs nav2_warehouse` also `apso run` with its recording as a
-  fresh process: wall time, peak memory and where the time goes (`cli_run`, issue 17).
+  fresh process: wall and CPU time, peak memory, and where the time goes by stage (imports,
+  numba start, map load, problem set-up, kernel load, plan, world build, physics, recording,
+  write, other; `scripts/run_phases.py`) against issue 17's target (3 s, 250 MB). With
+  `--before-tree DIR` (e.g. `git archive OLD | tar -x -C DIR`) the same for an older tree,
+  interleaved, and the ratios after / before.
 - `racks400`: a 400 x 400 warehouse built here (`rack_grid`): double-deep rack rows 10 cells
   long with 2-cell gaps, 3-cell picking aisles, a 5-cell cross aisle every 11 rack rows, a
   6-cell free margin; free corner (3,3) -> free corner (398,398), APSO.
@@ -63,54 +67,79 @@ NAV2 = ROOT / "tests" / "data" / "rosmaps" / "nav2_warehouse" / "warehouse.yaml"
 RUN_TARGET = {"wall_s": 3.0, "max_rss_mb": 250.0}  # issue 17: `apso run` on the Nav2 warehouse
 
 
-def cli_run(case: Case, repeats: int) -> dict:
-    """`apso run` as a user runs it (a fresh process, recording on): median wall time and the
-    peak resident memory of each process; and, from as many fresh processes of
-    `scripts/run_phases.py` (the same command with timers around its stages, interleaved with
-    the plain runs), where the time goes: imports, map load, kernel load, plan, world build,
-    physics, recording, write, other (medians per stage, wall and CPU seconds)."""
+def _one_process(args: list[str], env: dict | None) -> tuple[float, float, float, dict]:
+    """(wall s, CPU s, peak RSS MB, JSON) of one fresh process."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env)
+    out = proc.stdout.read()
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    if status != 0:
+        raise SystemExit(f"failed (status {status}): {' '.join(args)}")
+    return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024, json.loads(out)  # KB on Linux
+
+
+def cli_run(case: Case, repeats: int, before_tree: str | None = None) -> dict:
+    """`apso run` as a user runs it (a fresh process, recording on): median wall time, CPU time
+    and peak resident memory; and, from as many fresh processes of `scripts/run_phases.py` (the
+    same command with timers around its stages, interleaved with the plain runs), where the time
+    goes: imports, numba start, map load, problem set-up, kernel load, plan, world build, physics,
+    recording, write, other (medians per stage, wall and CPU seconds).
+
+    `before_tree` (a source tree of an older commit) also measures that tree the same way,
+    interleaved (`python -m sim.cli` with PYTHONPATH=tree for both trees then)."""
     script = Path(sys.executable).with_name("apso")
-    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "sim.cli"]
+    trees = {"after": (None, [str(script)] if script.exists() else [sys.executable, "-m", "sim.cli"])}
+    if before_tree is not None:
+        trees = {
+            label: ({**os.environ, "PYTHONPATH": tree}, [sys.executable, "-m", "sim.cli"])
+            for label, tree in (("before", str(Path(before_tree).resolve())), ("after", str(ROOT)))
+        }
     phases_cmd = [sys.executable, str(ROOT / "scripts" / "run_phases.py")]
     grid = case.grid
-    walls, rss, phase_runs = [], [], []
+    runs = {label: {"wall": [], "cpu": [], "rss": [], "phases": []} for label in trees}
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(repeats):
-            args = cmd + _cli_args(case, str(Path(tmp) / "run.rrd"))
-            t0 = time.perf_counter()
-            proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
-            out = proc.stdout.read()
-            _, status, usage = os.wait4(proc.pid, 0)
-            wall = time.perf_counter() - t0
-            if status != 0:
-                raise SystemExit(f"apso run failed (status {status}): {' '.join(args)}")
-            json.loads(out)
-            walls.append(wall)
-            rss.append(usage.ru_maxrss / 1024)  # KB on Linux
-            t0 = time.perf_counter()
-            done = subprocess.run(phases_cmd + _cli_args(case, str(Path(tmp) / "phases.rrd")),
-                                  capture_output=True, text=True, check=True)
-            ph = json.loads(done.stdout)
-            ph["process_wall_s"] = time.perf_counter() - t0  # + interpreter start-up and exit
-            phase_runs.append(ph)
+            for label, (env, cmd) in trees.items():
+                r = runs[label]
+                wall, cpu, rss, _ = _one_process(cmd + _cli_args(case, str(Path(tmp) / "run.rrd")), env)
+                r["wall"].append(wall)
+                r["cpu"].append(cpu)
+                r["rss"].append(rss)
+                ph_args = phases_cmd + _cli_args(case, str(Path(tmp) / "ph.rrd"))
+                wall, cpu, rss, ph = _one_process(ph_args, env)
+                ph.update(process_wall_s=wall, process_cpu_s=cpu, process_max_rss_mb=rss)
+                r["phases"].append(ph)
     med = statistics.median
-    return {
-        "name": case.name,
-        "cells": grid.width * grid.height,
-        "repeats": repeats,
-        "wall_s": med(walls),
-        "max_rss_mb": med(rss),
-        "phases_s": {k: med([q["phases_s"][k] for q in phase_runs]) for k in phase_runs[0]["phases_s"]},
-        "phases_cpu_s": {
-            k: med([q["phases_cpu_s"][k] for q in phase_runs]) for k in phase_runs[0]["phases_cpu_s"]
-        },
-        "phases_process_wall_s": med([q["process_wall_s"] for q in phase_runs]),
-        "phases_peak_rss_mb_after": phase_runs[-1]["peak_rss_mb_after"],
-        "samples_wall_s": walls,
-        "samples_max_rss_mb": rss,
-        "target": RUN_TARGET,
-        "meets_target": med(walls) <= RUN_TARGET["wall_s"] and med(rss) <= RUN_TARGET["max_rss_mb"],
-    }
+    out = {"name": case.name, "cells": grid.width * grid.height, "repeats": repeats, "target": RUN_TARGET}
+    for label, r in runs.items():
+        ph = r["phases"]
+        fig = {
+            "wall_s": med(r["wall"]),
+            "cpu_s": med(r["cpu"]),
+            "max_rss_mb": med(r["rss"]),
+            "phases_s": {k: med([q["phases_s"][k] for q in ph]) for k in ph[-1]["phases_s"]},
+            "phases_cpu_s": {k: med([q["phases_cpu_s"][k] for q in ph]) for k in ph[-1]["phases_cpu_s"]},
+            "phases_process_wall_s": med([q["process_wall_s"] for q in ph]),
+            "peak_rss_mb_after": ph[-1]["peak_rss_mb_after"],
+            "rss_mb_after": ph[-1]["rss_mb_after"],
+            "samples_wall_s": r["wall"],
+            "samples_cpu_s": r["cpu"],
+            "samples_max_rss_mb": r["rss"],
+        }
+        fig["meets_target"] = (
+            fig["wall_s"] <= RUN_TARGET["wall_s"] and fig["max_rss_mb"] <= RUN_TARGET["max_rss_mb"]
+        )
+        if before_tree is None:
+            out.update(fig)
+        else:
+            out[label] = fig
+    if before_tree is not None:
+        out["before_tree"] = before_tree
+        out["after_over_before"] = {
+            k: med(runs["after"][k]) / med(runs["before"][k]) for k in ("wall", "cpu", "rss")
+        }
+    return out
 
 
 def _cli_args(case: Case, rrd: str) -> list[str]:
@@ -262,11 +291,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--limit-steps", type=int, default=20000)
     ap.add_argument("--cli-runs", default="", help="maps also timed as `apso run` processes (nav2_warehouse)")
     ap.add_argument("--only-cli", action="store_true", help="skip the real-time-factor section")
+    ap.add_argument("--before-tree", metavar="DIR", default=None,
+                    help="with --cli-runs: also time a source tree of an older commit, interleaved")
     args = ap.parse_args(argv)
 
     config = ExecutionConfig()
     results = []
-    cli = [cli_run(case, args.repeats) for case in cases([m for m in args.cli_runs.split(",") if m])]
+    cli_cases = cases([m for m in args.cli_runs.split(",") if m])
+    cli = [cli_run(case, args.repeats, args.before_tree) for case in cli_cases]
     for case in ([] if args.only_cli else cases(args.maps.split(","))):
         problem = Problem.from_cells(case.grid, case.start, case.goal)
         plan = solve(make_planner(case.algorithm), problem, np.random.default_rng(args.seed))

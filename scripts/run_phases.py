@@ -34,13 +34,15 @@ def phases(cli_args: list[str]) -> dict:
     """Run `apso run` (sim.cli.main, the real command) in this process with timers wrapped around
     its stages, and return where the wall time went and the peak memory after each stage.
 
-    Stages: imports (the modules the command imports, loaded up front), map load
-    (`load_world`), kernel load (the planner's `warm_up`: numba's cache), plan (`plan`, Eq. 32),
-    world build and physics (the run's own `build_time_s` and stepping-loop `wall_time_s`),
-    recording (the `_log_*` calls: building and sending rerun's components), write (the rest of
-    `write_recording`: opening the file with its blueprint, flushing it to disk), other (argument
-    parsing, ruckig timing, the report and JSON). Import time the stages trigger lazily counts in
-    the stage.
+    Stages: imports (the modules the command imports, loaded up front), numba start (numba's
+    compiled-code target, `sim.cli.startup.start_numba`; 0 in a tree without it), map load
+    (`load_world`), problem set-up (start and goal checked: there the first kernels load), kernel
+    load (the planner's `warm_up`: numba's cache), plan (`plan`, Eq. 32), world build and physics
+    (the run's own `build_time_s` and the rest of `execute`), recording (the `_log_*` calls:
+    building and sending rerun's components), write (the rest of `write_recording`: opening the
+    file with its blueprint, flushing it), other (argument parsing, ruckig timing, the report,
+    the JSON). Import time that a stage triggers lazily counts in the stage. Runs on an older
+    tree too (PYTHONPATH), for before/after figures.
     """
     import functools
     import io
@@ -74,6 +76,7 @@ def phases(cli_args: list[str]) -> dict:
     import planner.base
     import planner.swarm.apso
     import sim.cli
+    import sim.cli.args
     import sim.execute
     import sim.pipeline
     import sim.recording
@@ -84,6 +87,13 @@ def phases(cli_args: list[str]) -> dict:
     peak["imports"] = _peak_mb()
     now["imports"] = _current_mb()
     timed(worlds.catalog, "load_world", "map_load")
+    try:
+        import sim.cli.startup
+
+        timed(sim.cli.startup, "start_numba", "numba_start")
+    except ImportError:  # a tree from before it
+        pass
+    timed(sim.cli.args, "problem_from_args", "problem")
     timed(planner.swarm.apso.APSO, "warm_up", "kernel_load")
     timed(planner.swarm.apso.APSO, "plan", "plan")
     timed(sim.pipeline, "execute", "execute")
@@ -98,13 +108,17 @@ def phases(cli_args: list[str]) -> dict:
     if code != 0:
         raise SystemExit(f"apso run failed (status {code})")
     ex = json.loads(out.getvalue())["execution"]
-    phases = {k: wall.get(k, 0.0) for k in ("imports", "map_load", "kernel_load", "plan")}
+    phases = {k: wall.get(k, 0.0) for k in ("imports", "numba_start", "map_load")}
+    phases["problem_setup"] = wall["problem"] - wall["map_load"]
+    phases.update({k: wall.get(k, 0.0) for k in ("kernel_load", "plan")})
     phases["world_build"] = ex["build_time_s"]  # floor, shelves and walls, the robot, its settling
     phases["physics"] = wall["execute"] - ex["build_time_s"]  # the stepping loop and its samples
     phases["recording"] = wall.get("recording", 0.0)
     phases["write"] = wall["write_recording"] - phases["recording"]
     phases["other"] = total - sum(phases.values())
-    phases_cpu = {k: cpu.get(k, 0.0) for k in ("imports", "map_load", "kernel_load", "plan")}
+    phases_cpu = {k: cpu.get(k, 0.0) for k in ("imports", "numba_start", "map_load")}
+    phases_cpu["problem_setup"] = cpu["problem"] - cpu["map_load"]
+    phases_cpu.update({k: cpu.get(k, 0.0) for k in ("kernel_load", "plan")})
     phases_cpu["world_build_and_physics"] = cpu["execute"]
     phases_cpu["recording"] = cpu.get("recording", 0.0)
     phases_cpu["write"] = cpu["write_recording"] - phases_cpu["recording"]
