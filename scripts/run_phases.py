@@ -54,15 +54,22 @@ def phases(cli_args: list[str]) -> dict:
     peak: dict[str, float] = {}
     now: dict[str, float] = {}
 
-    def timed(owner, attr: str, name: str):
+    active: set[str] = set()
+
+    def timed(owner, attr: str, name: str, not_inside: tuple[str, ...] = ()):
+        """Wrap owner.attr so its calls add to stage `name` (not those made inside `not_inside`)."""
         original = getattr(owner, attr)
 
         @functools.wraps(original)
         def wrapper(*a, **k):
+            if any(n in active for n in not_inside):
+                return original(*a, **k)
+            active.add(name)
             t0, c0 = time.perf_counter(), time.process_time()
             try:
                 return original(*a, **k)
             finally:
+                active.discard(name)
                 wall[name] = wall.get(name, 0.0) + time.perf_counter() - t0
                 cpu[name] = cpu.get(name, 0.0) + time.process_time() - c0
                 peak[name] = _peak_mb()
@@ -95,7 +102,7 @@ def phases(cli_args: list[str]) -> dict:
         pass
     timed(sim.cli.args, "problem_from_args", "problem")
     timed(planner.swarm.apso.APSO, "warm_up", "kernel_load")
-    timed(planner.swarm.apso.APSO, "plan", "plan")
+    timed(planner.swarm.apso.APSO, "plan", "plan", not_inside=("kernel_load",))  # (warm-up plans)
     timed(sim.pipeline, "execute", "execute")
     timed(sim.recording, "write_recording", "write_recording")
     logs = ("_log_properties", "_log_summary", "_log_static", "_log_top_down", "_log_series", "_log_nodes")
