@@ -67,10 +67,11 @@ NAV2 = ROOT / "tests" / "data" / "rosmaps" / "nav2_warehouse" / "warehouse.yaml"
 RUN_TARGET = {"wall_s": 3.0, "max_rss_mb": 250.0}  # issue 17: `apso run` on the Nav2 warehouse
 
 
-def _one_process(args: list[str], env: dict | None) -> tuple[float, float, float, dict]:
-    """(wall s, CPU s, peak RSS MB, JSON) of one fresh process."""
+def _one_process(args: list[str], env: dict | None, cwd: str) -> tuple[float, float, float, dict]:
+    """(wall s, CPU s, peak RSS MB, JSON) of one fresh process, run in `cwd` (not in a source
+    tree: `python -m` would import the tree it starts in before PYTHONPATH's)."""
     t0 = time.perf_counter()
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env)
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env, cwd=cwd)
     out = proc.stdout.read()
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
@@ -102,12 +103,12 @@ def cli_run(case: Case, repeats: int, before_tree: str | None = None) -> dict:
         for _ in range(repeats):
             for label, (env, cmd) in trees.items():
                 r = runs[label]
-                wall, cpu, rss, _ = _one_process(cmd + _cli_args(case, str(Path(tmp) / "run.rrd")), env)
+                wall, cpu, rss, _ = _one_process(cmd + _cli_args(case, str(Path(tmp) / "run.rrd")), env, tmp)
                 r["wall"].append(wall)
                 r["cpu"].append(cpu)
                 r["rss"].append(rss)
                 ph_args = phases_cmd + _cli_args(case, str(Path(tmp) / "ph.rrd"))
-                wall, cpu, rss, ph = _one_process(ph_args, env)
+                wall, cpu, rss, ph = _one_process(ph_args, env, tmp)
                 ph.update(process_wall_s=wall, process_cpu_s=cpu, process_max_rss_mb=rss)
                 r["phases"].append(ph)
     med = statistics.median
@@ -121,6 +122,8 @@ def cli_run(case: Case, repeats: int, before_tree: str | None = None) -> dict:
             "phases_s": {k: med([q["phases_s"][k] for q in ph]) for k in ph[-1]["phases_s"]},
             "phases_cpu_s": {k: med([q["phases_cpu_s"][k] for q in ph]) for k in ph[-1]["phases_cpu_s"]},
             "phases_process_wall_s": med([q["process_wall_s"] for q in ph]),
+            "phases_process_cpu_s": med([q["process_cpu_s"] for q in ph]),
+            "phases_process_max_rss_mb": med([q["process_max_rss_mb"] for q in ph]),
             "peak_rss_mb_after": ph[-1]["peak_rss_mb_after"],
             "rss_mb_after": ph[-1]["rss_mb_after"],
             "samples_wall_s": r["wall"],
