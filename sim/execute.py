@@ -234,6 +234,30 @@ def execute(grid: Grid, trajectory: Trajectory, config: ExecutionConfig | None =
         return _run(client, grid, trajectory, config)
     finally:
         p.disconnect(physicsClientId=client)
+        release_free_heap()
+
+
+_MALLOC_TRIM = None  # glibc's malloc_trim, False where there is none; looked up once
+
+
+def release_free_heap() -> None:
+    """Give the C heap's free pages back to the OS (glibc's `malloc_trim(0)`; elsewhere nothing).
+
+    A client's world and buffers (~40 MB on Nav2's warehouse: `p.connect` alone holds 28 MB)
+    are freed at `p.disconnect`, but glibc keeps the pages. rerun and arrow, which write the
+    recording next, allocate through their own allocators and never reuse them, so a recorded
+    run's peak memory carried both.
+    """
+    global _MALLOC_TRIM
+    if _MALLOC_TRIM is None:
+        import ctypes
+
+        try:
+            _MALLOC_TRIM = ctypes.CDLL(None).malloc_trim
+        except (OSError, AttributeError):  # not glibc (musl, macOS)
+            _MALLOC_TRIM = False
+    if _MALLOC_TRIM:
+        _MALLOC_TRIM(0)
 
 
 def configure_engine(client: int, cfg: ExecutionConfig) -> None:

@@ -92,3 +92,38 @@ def test_a_touch_that_finishes_is_a_collision():
 def test_bad_config_rejected_by_name(kw):
     with pytest.raises(ValueError, match=next(iter(kw))):
         ExecutionConfig(**kw)
+
+
+def test_release_free_heap_gives_freed_pages_back():
+    """glibc keeps pages freed below a live block; `release_free_heap` (called after every run's
+    disconnect) returns them: what PyBullet's freed world would otherwise keep."""
+    import ctypes
+    import sys
+
+    from sim.execute import release_free_heap
+
+    try:
+        libc = ctypes.CDLL(None)
+        libc.malloc_trim  # noqa: B018  (glibc only)
+    except (OSError, AttributeError):
+        pytest.skip("not glibc")
+    if not sys.platform.startswith("linux"):
+        pytest.skip("reads /proc")
+    libc.malloc.restype = ctypes.c_void_p
+    libc.free.argtypes = [ctypes.c_void_p]
+
+    def rss_mb() -> float:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * 4096 / 2**20
+
+    blocks = [libc.malloc(4096) for _ in range(16384)]  # 64 MB of small blocks, from the heap
+    for b in blocks:
+        ctypes.memset(b, 1, 4096)  # touched: resident
+    pin = libc.malloc(64)  # a live block above them: the heap's top cannot shrink
+    for b in blocks:
+        libc.free(b)
+    held = rss_mb()
+    release_free_heap()
+    released = held - rss_mb()
+    libc.free(pin)
+    assert released > 32, f"only {released:.1f} MB given back"
