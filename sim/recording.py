@@ -481,7 +481,8 @@ def _log_top_down(rec, grid: Grid, trajectory: Trajectory, ex: Execution, origin
     """The 2-D map: occupancy pixels, the band grown by the clearance, path and robot."""
     s = grid.cell_size_m
     rec.log("top/y_up", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)  # 2-D views draw y down
-    image = np.where(grid.blocked, 60, 250).astype(np.uint8)  # row 0 = the bottom row of the map
+    image = np.full(grid.blocked.shape, 250, dtype=np.uint8)  # row 0 = the bottom row of the map
+    image[grid.blocked] = 60  # (no int64 temporary: 13.5 MB on Nav2's warehouse)
     rec.log(
         "top/y_up/occupancy",
         rr.Transform3D(translation=[origin[0], origin[1], 0.0], scale=[s, s, 1.0]),
