@@ -40,7 +40,7 @@ exit status:
      or --wall-limit (the result is still printed, with execution.status and where the
      robot stopped)
   2  a usage error
-  {EXIT_GATE_FAILED}  --max-error PCT: |simulated - predicted| / predicted exceeded PCT %%; the
+  {EXIT_GATE_FAILED}  --max-error PCT: |simulated - predicted| / predicted exceeded PCT %; the
      result is printed as usual, with the per-node table (node, predicted and simulated
      arrival, lag) and execution.gate in the JSON
 

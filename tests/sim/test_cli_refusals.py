@@ -4,6 +4,7 @@ a run never outlives its wall budget, and every error is exactly one stderr line
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import subprocess
@@ -14,7 +15,7 @@ import pytest
 
 import sim.batch.experiment as experiment
 from sim.batch.experiment import ExperimentSpec, plan_tasks
-from sim.cli import main
+from sim.cli import build_parser, main
 from sim.outfile import OutputError, write_text
 from tests.sim.test_cli_robot import slow_profile
 from worlds.catalog import load_world
@@ -217,3 +218,19 @@ def test_output_folders_are_checked_before_a_batch_runs(capsys, tmp_path):
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert line == "apso experiment: error: results file '/proc/apso.jsonl': cannot be created there"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file.txt"]
+
+
+def _subparsers(parser: argparse.ArgumentParser, prefix: tuple[str, ...] = ()):
+    """Every (sub)command's parser, with its words."""
+    yield prefix, parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield from _subparsers(sub, (*prefix, name))
+
+
+def test_no_help_text_shows_a_doubled_percent_sign():
+    """argparse unescapes %% in an option's help but not in an epilog: each reads as one %."""
+    for words, parser in _subparsers(build_parser()):
+        text = parser.format_help()
+        assert "%%" not in text, (words, text[text.index("%%") - 60 : text.index("%%") + 10])
