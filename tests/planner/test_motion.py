@@ -79,19 +79,36 @@ def _check_against_ruckig(d: float, v: float, a: float, j: float) -> None:
 _DIST = st.floats(1e-3, 50.0)
 
 
-@settings(max_examples=6000, deadline=None, derandomize=True)
+@settings(max_examples=300, deadline=None, derandomize=True)
 @given(d=_DIST, v=st.floats(0.1, 3.0), a=st.floats(0.1, 8.0), ramp=st.floats(0.02, 1.0))
 def test_drive_closed_form_equals_ruckig(d, v, a, ramp):
-    """Random drives (ramp = a / j, the time to reach a_max), limits reached or not."""
+    """Random drives (ramp = a / j, the time to reach a_max), limits reached or not; hypothesis
+    seeks the ends of the ranges, the sweep below covers their insides."""
     _check_against_ruckig(d, v, a, a / ramp)
 
 
-@settings(max_examples=4000, deadline=None, derandomize=True)
+@settings(max_examples=300, deadline=None, derandomize=True)
 @given(theta=st.floats(1e-3, math.pi), w=st.floats(0.3, 6.0), alpha=st.floats(0.3, 20.0),
        ramp=st.floats(0.02, 1.0))
 def test_turn_closed_form_equals_ruckig(theta, w, alpha, ramp):
     """Random in-place turns up to pi (at the defaults, turns under ~2.4 rad never reach v_i)."""
     _check_against_ruckig(theta, w, alpha, alpha / ramp)
+
+
+@pytest.mark.parametrize(
+    ("kind", "n", "lows", "highs"),
+    [
+        ("drive", 6000, (1e-3, 0.1, 0.1, 0.02), (50.0, 3.0, 8.0, 1.0)),
+        ("turn", 4000, (1e-3, 0.3, 0.3, 0.02), (math.pi, 6.0, 20.0, 1.0)),
+    ],
+)
+def test_a_uniform_sweep_of_moves_equals_ruckig(kind, n, lows, highs):
+    """The same ranges as the two tests above, n uniform draws each (seeded), without
+    hypothesis's per-example overhead: (distance or angle, speed, acceleration, ramp = a / j)."""
+    rng = np.random.default_rng(7 if kind == "drive" else 8)
+    draws = rng.uniform(lows, highs, size=(n, 4))
+    for d, v, a, ramp in draws:
+        _check_against_ruckig(float(d), float(v), float(a), float(a / ramp))
 
 
 def test_closed_form_cases_are_all_exercised():

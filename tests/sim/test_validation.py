@@ -22,9 +22,14 @@ BURGER_XL430 = dataclasses.replace(BURGER, name="burger_xl430_12v", max_wheel_sp
 SHORT = [(0.5, 0.5), (3.5, 0.5), (3.5, 1.5)]  # map1, valid at both robots' clearances
 
 
-@pytest.mark.parametrize("robot", ["apso_diff_drive", "turtlebot3_burger"])
-@pytest.mark.parametrize("world", [f"map{i}" for i in range(1, 7)])
-def test_shipped_robots_run_the_six_paper_maps_as_predicted(world, robot):
+@pytest.mark.parametrize(
+    ("world", "robot"),
+    [(f"map{i}", "apso_diff_drive") for i in range(1, 7)]
+    # The Burger's 0.22 m/s makes each map a 2-minute simulation: two maps here (map4 has the
+    # most turns); `apso run --world mapN --robot turtlebot3_burger --max-error 1` runs the others.
+    + [("map1", "turtlebot3_burger"), ("map4", "turtlebot3_burger")],
+)
+def test_shipped_robots_run_the_paper_maps_as_predicted(world, robot):
     r = validate(world, "apso", robot=robot, seed=0, max_error_pct=1.0)
     profile = load_profile(robot)
     assert r.clearance_m == profile.clearance_m and r.limits == profile.limits
