@@ -1,21 +1,24 @@
-"""The vectorised ADG and the memoised prediction change no result: the ADG equals a plain
-loop over the cells' visits (the reference written here), and a prediction with warm caches
-equals one computed from cold caches, on several LaCAM plans."""
+"""The vectorised ADG and the numba prediction change no result: the ADG equals a plain loop
+over the cells' visits (the reference written here), and the kernel's propagation equals the
+plain-Python one (predict_reference.py) on LaCAM plans of benchmark maps and of random grids."""
 
 from __future__ import annotations
 
+import importlib.util
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from controller.fleet import predict as predict_module
 from controller.fleet.actions import Geometry
 from controller.fleet.adg import build_adg
-from controller.fleet.predict import predict
+from controller.fleet.predict import Propagator
+from planner.mapf import MapfProblem
 from planner.mapf.instances import problem_from_scen
 from planner.mapf.solvers import solve
 from planner.motion import RobotLimits
+from worlds.grid import Grid
 from worlds.movingai import load_movingai_map
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "movingai"
@@ -75,18 +78,70 @@ def test_adg_equals_the_plain_loop(some_plans):
         assert inverse == got
 
 
+def _reference():
+    """tests/controller/fleet/predict_reference.py: the propagation in plain Python."""
+    path = Path(__file__).with_name("predict_reference.py")
+    spec = importlib.util.spec_from_file_location("fleet_predict_reference", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # dataclasses look their module up
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def random_plans(count: int, seed: int):
+    """LaCAM plans on small random grids (10-16 cells a side, 15-30 % blocked, 4-14 agents)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < count:
+        w, h = (int(v) for v in rng.integers(10, 17, size=2))
+        blocked = rng.random((h, w)) < rng.uniform(0.15, 0.3)
+        free = np.argwhere(~blocked)
+        n = int(rng.integers(4, 15))
+        if len(free) < 2 * n:
+            continue
+        pick = rng.choice(len(free), size=2 * n, replace=False)
+        cells = free[pick][:, ::-1] + 1  # (row, col) 0-based -> (i, j) 1-based
+        try:
+            problem = MapfProblem(Grid(blocked), cells[:n], cells[n:])
+        except ValueError:
+            continue
+        res = solve("lacam", problem, np.random.default_rng(seed), 2.0, refine_iterations=0,
+                    no_cycles=True)
+        if res.solved:
+            out.append(res.plan.paths)
+    return out
+
+
+def _same(a, b):
+    np.testing.assert_allclose(a.arrival_s, b.arrival_s, rtol=0, atol=1e-9)
+    for x, y in zip(a.leave_s + a.enter_s, b.leave_s + b.enter_s, strict=True):
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-9)  # nan where nan
+    np.testing.assert_allclose(a.hold_s, b.hold_s, rtol=0, atol=1e-9)
+    assert (a.holds == b.holds).all() and a.events == b.events
+    assert a.deadlock == b.deadlock and a.waiting == b.waiting
+
+
 @pytest.mark.parametrize("tick", [0.0, 1.0 / 60.0])
-def test_memoised_prediction_equals_the_cold_one(some_plans, tick):
-    lim = RobotLimits()
+def test_kernel_equals_the_plain_reference(some_plans, tick):
+    """The numba propagation gives the reference's events to 1e-9 s: from the start and from
+    snapshots part-way (robots mid-drive, holding, done), one robot slowed on some plans."""
+    ref = _reference()
     geo = Geometry(1.0, 0.3)
-    for paths in some_plans:
+    rng = np.random.default_rng(7)
+    checked = 0
+    for k, paths in enumerate(some_plans + random_plans(4, 11)):
         adg = build_adg(paths)
-        predict_module._curves.clear()
-        predict_module._times.clear()
-        cold = predict(adg, lim, geo, tick_s=tick)
-        warm = predict(adg, lim, geo, tick_s=tick)
-        assert not cold.deadlock
-        np.testing.assert_allclose(warm.arrival_s, cold.arrival_s, rtol=0, atol=1e-9)
-        for a, b in zip(warm.leave_s + warm.enter_s, cold.leave_s + cold.enter_s, strict=True):
-            np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)
-        assert (warm.holds == cold.holds).all() and warm.events == cold.events
+        lims = [RobotLimits()] * adg.agents
+        if k % 2:
+            slow = int(rng.integers(adg.agents))
+            lims[slow] = RobotLimits(v_m_mps=0.6, a_max_mps2=0.5, j_max_mps3=1.0, v_i_radps=0.5)
+        plain = ref.Propagator(adg, lims, geo, tick)
+        fast = Propagator(adg, lims, geo, tick)
+        full = plain.run()
+        assert not full.deadlock
+        _same(fast.run(), full)
+        for frac in (0.1, 0.35, 0.7):
+            state = plain.snapshot_at(frac * full.makespan_s)
+            _same(fast.run(state), plain.run(state))
+            checked += 1
+    assert checked == 21

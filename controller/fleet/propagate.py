@@ -1,0 +1,511 @@
+"""The event propagation of `predict.py` as one numba kernel over flat arrays.
+
+Same events, same order, same floats as the plain-Python propagation it replaced (kept as the
+reference in tests/controller/fleet/predict_reference.py; equal to 1e-9 s on random ADGs):
+
+- the ADG as CSR arrays: per robot its cells at `cell_off[r] ..`, its runs and actions at
+  `run_off[r] ..`, `act_off[r] ..`; per global cell the dependencies (q, i) it waits for and the
+  dependents (r, j) a leave of it may release, in the ADG's order;
+- a binary heap of (t, kind, seq, robot, cell), ordered by (t, kind, seq) like the tuples of
+  `heapq` (seq is unique);
+- per robot the items of its current action (t, kind, cell), sorted as the tuples were.
+
+The S-curve of `scurve.py` is repeated here as njit functions on (tj, ta, tv, a, v) (same
+closed forms, same operations); `controller.fleet.scurve` stays the one the followers use.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from controller.fleet.actions import fleet_actions
+from controller.fleet.adg import ActionGraph
+
+RELEASE, LEAVE, END, CHECK = -1, 0, 1, 3
+PAUSE, ROTATE, DRIVE = 0, 1, 2
+
+
+# -- the S-curve (scurve.py), on tuples ------------------------------------------------------
+@numba.njit(cache=True)
+def sc_make(distance, v_max, a_max, j_max):
+    """(d, tj, ta, tv, a_peak, v_peak) of `scurve.scurve`."""
+    d = abs(distance)
+    if d == 0.0:
+        return (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    inv_j = 0.0 if math.isinf(j_max) else 1.0 / j_max
+    if math.isinf(a_max) and inv_j == 0.0:
+        return (d, 0.0, 0.0, d / v_max, math.inf, v_max)
+    if not math.isinf(a_max) and a_max * a_max * inv_j <= v_max:
+        tj, ta, a = a_max * inv_j, v_max / a_max - a_max * inv_j, a_max
+    else:
+        tj = math.sqrt(v_max * inv_j)
+        ta = 0.0
+        a = v_max / tj if tj > 0 else math.inf
+    if v_max * (2.0 * tj + ta) <= d:
+        return (d, tj, ta, d / v_max - (2.0 * tj + ta), a, v_max)
+    if inv_j == 0.0:
+        t = math.sqrt(d / a_max)
+        return (d, 0.0, t, 0.0, a_max, a_max * t)
+    if not math.isinf(a_max):
+        r = a_max * inv_j
+        u = 0.5 * (-r + math.sqrt(r * r + 4.0 * d / a_max))
+        if u >= r:
+            return (d, r, u - r, 0.0, a_max, a_max * u)
+    tj = (d * inv_j / 2.0) ** (1.0 / 3.0)
+    return (d, tj, 0.0, 0.0, j_max * tj, j_max * tj * tj)
+
+
+@numba.njit(cache=True)
+def sc_duration(c):
+    return 4.0 * c[1] + 2.0 * c[2] + c[3]
+
+
+@numba.njit(cache=True)
+def _accel_position(t, tj, ta, a):
+    j = a / tj if tj > 0.0 else math.inf
+    if t <= tj:
+        return j * t**3.0 / 6.0
+    x1 = a * tj * tj / 6.0 if tj > 0.0 else 0.0
+    v1 = 0.5 * a * tj
+    if t <= tj + ta:
+        u = t - tj
+        return x1 + v1 * u + 0.5 * a * u * u
+    x2 = x1 + v1 * ta + 0.5 * a * ta * ta
+    v2 = v1 + a * ta
+    u = t - tj - ta
+    return x2 + v2 * u + 0.5 * a * u * u - (j * u**3.0 / 6.0 if tj > 0.0 else 0.0)
+
+
+@numba.njit(cache=True)
+def _accel_time(y, tj, ta, a):
+    if tj > 0.0:
+        j = a / tj
+        x1 = j * tj**3.0 / 6.0
+        if y <= x1:
+            return (6.0 * y / j) ** (1.0 / 3.0)
+    else:
+        j, x1 = math.inf, 0.0
+    v1 = 0.5 * a * tj
+    x2 = x1 + v1 * ta + 0.5 * a * ta * ta
+    if y <= x2:
+        if a * ta == 0.0:
+            return tj
+        return tj + (-v1 + math.sqrt(max(v1 * v1 + 2.0 * a * (y - x1), 0.0))) / a
+    v2 = v1 + a * ta
+    lo, hi = 0.0, tj
+    w = min(max((y - x2) / v2, 0.0), tj) if v2 > 0 else 0.5 * tj
+    for _ in range(30):
+        f = x2 + v2 * w + 0.5 * a * w * w - j * w**3.0 / 6.0 - y
+        if f > 0:
+            hi = w
+        else:
+            lo = w
+        df = v2 + a * w - 0.5 * j * w * w
+        step = w - f / df if df > 0 else 0.5 * (lo + hi)
+        w_new = step if lo < step < hi else 0.5 * (lo + hi)
+        if abs(w_new - w) < 1e-15:
+            w = w_new
+            break
+        w = w_new
+    return tj + ta + w
+
+
+@numba.njit(cache=True)
+def sc_time_at(c, x):
+    """`SCurve.time_at`."""
+    if x <= 0.0:
+        return 0.0
+    if x >= c[0]:
+        return sc_duration(c)
+    tj, ta, a = c[1], c[2], c[4]
+    half = 2.0 * tj + ta
+    x_half = _accel_position(half, tj, ta, a)
+    if x <= x_half:
+        return _accel_time(x, tj, ta, a)
+    if x <= c[0] - x_half:
+        return half + (x - x_half) / c[5]
+    return sc_duration(c) - _accel_time(c[0] - x, tj, ta, a)
+
+
+@numba.njit(cache=True)
+def sc_deviation(short, full):
+    """`scurve.deviation_s`."""
+    if short[0] >= full[0]:
+        return sc_duration(full)
+    eps = 1e-12
+    if short[1] < full[1] - eps:
+        return short[1]
+    if short[2] < full[2] - eps:
+        return short[1] + short[2]
+    return 2.0 * short[1] + short[2] + short[3]
+
+
+# -- the heap of (t, kind, seq, robot, cell) ---------------------------------------------------
+@numba.njit(cache=True, inline="always")
+def _less(ht, hk, hs, a, b):
+    if ht[a] != ht[b]:
+        return ht[a] < ht[b]
+    if hk[a] != hk[b]:
+        return hk[a] < hk[b]
+    return hs[a] < hs[b]
+
+
+@numba.njit(cache=True, inline="always")
+def _swap(ht, hk, hs, hr, hm, a, b):
+    ht[a], ht[b] = ht[b], ht[a]
+    hk[a], hk[b] = hk[b], hk[a]
+    hs[a], hs[b] = hs[b], hs[a]
+    hr[a], hr[b] = hr[b], hr[a]
+    hm[a], hm[b] = hm[b], hm[a]
+
+
+@numba.njit(cache=True)
+def _push(ht, hk, hs, hr, hm, size, t, kind, seq, r, m):
+    k = size
+    ht[k], hk[k], hs[k], hr[k], hm[k] = t, kind, seq, r, m
+    while k > 0:
+        parent = (k - 1) // 2
+        if _less(ht, hk, hs, k, parent):
+            _swap(ht, hk, hs, hr, hm, k, parent)
+            k = parent
+        else:
+            break
+    return size + 1
+
+
+@numba.njit(cache=True)
+def _pop(ht, hk, hs, hr, hm, size):
+    """Move the least entry to index size - 1 (read it there); the new size."""
+    last = size - 1
+    _swap(ht, hk, hs, hr, hm, 0, last)
+    k = 0
+    while True:
+        c = 2 * k + 1
+        if c >= last:
+            break
+        if c + 1 < last and _less(ht, hk, hs, c + 1, c):
+            c += 1
+        if _less(ht, hk, hs, c, k):
+            _swap(ht, hk, hs, hr, hm, c, k)
+            k = c
+        else:
+            break
+    return last
+
+
+# -- the propagation ---------------------------------------------------------------------------
+@numba.njit(cache=True)
+def _plan_drive(r, now, geo, tick, lim, cell_off, run_a, run_b, act_run, act_off, st_index,
+                st_start, st_x0, st_target, left, remaining, enter, it_t, it_k, it_m, it_n, it_pos):
+    ci = act_off[r] + st_index[r]
+    ru = act_run[ci]
+    a, b = run_a[ru], run_b[ru]
+    c, rho, margin = geo[0], geo[1], geo[2]
+    length = (b - a) * c
+    target = length if math.isnan(st_target[r]) else st_target[r]
+    v, am, jm = lim[r, 0], lim[r, 1], lim[r, 2]
+    x0 = st_x0[r]
+    t0 = st_start[r]
+    full = sc_make(target - x0, v, am, jm)
+    base = cell_off[r]
+    n = 0
+    for m in range(a, b + 1):
+        k = m - a
+        if m < b and m >= left[r]:
+            xl = (k + 0.5) * c + rho
+            if xl <= target + 1e-12:
+                it_t[r, n], it_k[r, n], it_m[r, n] = t0 + sc_time_at(full, xl - x0), LEAVE, m
+                n += 1
+        if m > a:
+            xi = (k - 0.5) * c - rho
+            if xi > x0 and xi <= target + 1e-12:
+                te = t0 + sc_time_at(full, xi - x0)
+                if te >= now - 1e-12:
+                    enter[base + m] = te
+            xs = xi - margin
+            if xi > x0 and xs < target - 1e-12 and remaining[base + m] != 0:
+                short = sc_make(max(xs - x0, 0.0), v, am, jm)
+                tc = t0 + sc_deviation(short, full)
+                if tick > 0:
+                    tc = math.floor(tc / tick + 1e-9) * tick
+                it_t[r, n], it_k[r, n], it_m[r, n] = max(tc, now), CHECK, m
+                n += 1
+    it_t[r, n], it_k[r, n], it_m[r, n] = t0 + sc_duration(full), END, -1
+    n += 1
+    # insertion sort by (t, kind, cell), as Python sorts the tuples
+    for p in range(1, n):
+        tt, kk, mm = it_t[r, p], it_k[r, p], it_m[r, p]
+        q = p - 1
+        while q >= 0 and (it_t[r, q] > tt or (it_t[r, q] == tt and (
+                it_k[r, q] > kk or (it_k[r, q] == kk and it_m[r, q] > mm)))):
+            it_t[r, q + 1], it_k[r, q + 1], it_m[r, q + 1] = it_t[r, q], it_k[r, q], it_m[r, q]
+            q -= 1
+        it_t[r, q + 1], it_k[r, q + 1], it_m[r, q + 1] = tt, kk, mm
+    kept = 0
+    for p in range(n):
+        if it_t[r, p] >= now - 1e-12 or it_k[r, p] == END:
+            it_t[r, kept], it_k[r, kept], it_m[r, kept] = it_t[r, p], it_k[r, p], it_m[r, p]
+            kept += 1
+    it_n[r] = kept
+    it_pos[r] = 0
+
+
+@numba.njit(cache=True)
+def propagate(now0, geo, tick, lim, cell_off, run_off, run_a, run_b, run_turn, act_off, act_kind,
+              act_run, dep_ptr, dep_q, dep_i, dnt_ptr, dnt_r, dnt_j, st_index, st_start, st_x0,
+              st_target, st_hold, left, st_done, max_items):
+    """Propagate from the state arrays (changed in place); returns (arrival, enter, leave, holds,
+    hold_s, waiting_on, events). `lim[r]`: v, a, j, t_p, v_i, alpha, jerk_ang."""
+    n = len(cell_off) - 1
+    total = cell_off[n]
+    enter = np.full(total, np.nan)
+    leave = np.full(total, np.nan)
+    arrival = np.full(n, np.nan)
+    holds = np.zeros(n, dtype=np.int64)
+    hold_s = np.zeros(n)
+    waiting_on = np.full(n, -1, dtype=np.int64)
+    owner = np.empty(total, dtype=np.int64)
+    for r in range(n):
+        for g in range(cell_off[r], cell_off[r + 1]):
+            owner[g] = r
+    remaining = np.zeros(total, dtype=np.int64)
+    for g in range(total):
+        cnt = 0
+        for e in range(dep_ptr[g], dep_ptr[g + 1]):
+            if left[dep_q[e]] <= dep_i[e]:
+                cnt += 1
+        remaining[g] = cnt
+    cap = n + total + 1
+    ht = np.empty(cap)
+    hk = np.empty(cap, dtype=np.int64)
+    hs = np.empty(cap, dtype=np.int64)
+    hr = np.empty(cap, dtype=np.int64)
+    hm = np.empty(cap, dtype=np.int64)
+    size = 0
+    it_t = np.empty((n, max_items))
+    it_k = np.empty((n, max_items), dtype=np.int64)
+    it_m = np.empty((n, max_items), dtype=np.int64)
+    it_n = np.zeros(n, dtype=np.int64)
+    it_pos = np.zeros(n, dtype=np.int64)
+    seq = 0
+    for r in range(n):
+        nact = act_off[r + 1] - act_off[r]
+        if nact == 0:
+            arrival[r] = 0.0
+            continue
+        if st_index[r] >= nact:
+            arrival[r] = st_done[r]
+            continue
+        h = st_hold[r]
+        if h >= 0 and remaining[cell_off[r] + h] > 0:
+            waiting_on[r] = h
+            continue
+        if h >= 0:
+            st_start[r] = max(st_start[r], now0)
+            st_x0[r], st_target[r] = st_target[r], math.nan
+            st_hold[r] = -1
+        _plan_action(r, now0, geo, tick, lim, cell_off, run_a, run_b, run_turn, act_off, act_kind,
+                     act_run, st_index, st_start, st_x0, st_target, left, remaining, enter,
+                     it_t, it_k, it_m, it_n, it_pos)
+        size = _push(ht, hk, hs, hr, hm, size, it_t[r, 0], it_k[r, 0], seq, r, -2)
+        seq += 1
+    events = 0
+    while size > 0:
+        size = _pop(ht, hk, hs, hr, hm, size)
+        t, kind, r, m = ht[size], hk[size], hr[size], hm[size]
+        events += 1
+        if kind == RELEASE:
+            g = cell_off[r] + m
+            for e in range(dnt_ptr[g], dnt_ptr[g + 1]):
+                rr, j = dnt_r[e], dnt_j[e]
+                gj = cell_off[rr] + j
+                remaining[gj] -= 1
+                if remaining[gj] == 0 and waiting_on[rr] == j:
+                    size, seq = _resume(rr, t, size, seq, ht, hk, hs, hr, hm, geo, tick, lim,
+                                        cell_off, run_a, run_b, act_run, act_off, st_index,
+                                        st_start, st_x0, st_target, st_hold, left, remaining,
+                                        enter, it_t, it_k, it_m, it_n, it_pos, waiting_on, hold_s)
+            continue
+        pos = it_pos[r]
+        m = it_m[r, pos]
+        it_pos[r] = pos + 1
+        base = cell_off[r]
+        if kind == LEAVE:
+            leave[base + m] = t
+            left[r] = m + 1
+            deferred = False
+            if tick > 0:
+                t_eff = math.ceil(t / tick - 1e-9) * tick
+                if t_eff > t:
+                    size = _push(ht, hk, hs, hr, hm, size, t_eff, RELEASE, seq, r, m)
+                    seq += 1
+                    deferred = True
+            if not deferred:
+                g = base + m
+                for e in range(dnt_ptr[g], dnt_ptr[g + 1]):
+                    rr, j = dnt_r[e], dnt_j[e]
+                    gj = cell_off[rr] + j
+                    remaining[gj] -= 1
+                    if remaining[gj] == 0 and waiting_on[rr] == j:
+                        size, seq = _resume(rr, t, size, seq, ht, hk, hs, hr, hm, geo, tick, lim,
+                                            cell_off, run_a, run_b, act_run, act_off, st_index,
+                                            st_start, st_x0, st_target, st_hold, left, remaining,
+                                            enter, it_t, it_k, it_m, it_n, it_pos, waiting_on,
+                                            hold_s)
+        elif kind == CHECK:
+            if remaining[base + m] > 0:  # not released: brake to the stop before cell m
+                ru = act_run[act_off[r] + st_index[r]]
+                st_target[r] = (m - run_a[ru] - 0.5) * geo[0] - geo[1] - geo[2]
+                holds[r] += 1
+                _plan_drive(r, t, geo, tick, lim, cell_off, run_a, run_b, act_run, act_off,
+                            st_index, st_start, st_x0, st_target, left, remaining, enter,
+                            it_t, it_k, it_m, it_n, it_pos)
+                size = _push(ht, hk, hs, hr, hm, size, it_t[r, 0], it_k[r, 0], seq, r, -2)
+                seq += 1
+                continue
+        elif kind == END:
+            ci = act_off[r] + st_index[r]
+            if act_kind[ci] == DRIVE and not math.isnan(st_target[r]):
+                ru = act_run[ci]
+                a, b = run_a[ru], run_b[ru]
+                hm_ = -1
+                for k in range(1, b - a + 1):
+                    if abs((k - 0.5) * geo[0] - geo[1] - geo[2] - st_target[r]) < 1e-9:
+                        hm_ = a + k
+                        break
+                st_hold[r] = hm_
+                st_start[r] = t
+                if remaining[base + hm_] > 0:
+                    waiting_on[r] = hm_
+                else:
+                    size, seq = _resume(r, t, size, seq, ht, hk, hs, hr, hm, geo, tick, lim,
+                                        cell_off, run_a, run_b, act_run, act_off, st_index,
+                                        st_start, st_x0, st_target, st_hold, left, remaining,
+                                        enter, it_t, it_k, it_m, it_n, it_pos, waiting_on, hold_s)
+                continue
+            # the next action
+            st_index[r] += 1
+            if st_index[r] >= act_off[r + 1] - act_off[r]:
+                arrival[r] = t
+                st_done[r] = t
+                continue
+            st_start[r], st_x0[r], st_target[r], st_hold[r] = t, 0.0, math.nan, -1
+            _plan_action(r, t, geo, tick, lim, cell_off, run_a, run_b, run_turn, act_off, act_kind,
+                         act_run, st_index, st_start, st_x0, st_target, left, remaining, enter,
+                         it_t, it_k, it_m, it_n, it_pos)
+            size = _push(ht, hk, hs, hr, hm, size, it_t[r, 0], it_k[r, 0], seq, r, -2)
+            seq += 1
+            continue
+        if it_pos[r] < it_n[r]:
+            p = it_pos[r]
+            size = _push(ht, hk, hs, hr, hm, size, it_t[r, p], it_k[r, p], seq, r, -2)
+            seq += 1
+    return arrival, enter, leave, holds, hold_s, waiting_on, events
+
+
+@numba.njit(cache=True)
+def _plan_action(r, now, geo, tick, lim, cell_off, run_a, run_b, run_turn, act_off, act_kind,
+                 act_run, st_index, st_start, st_x0, st_target, left, remaining, enter,
+                 it_t, it_k, it_m, it_n, it_pos):
+    ci = act_off[r] + st_index[r]
+    kind = act_kind[ci]
+    if kind == DRIVE:
+        _plan_drive(r, now, geo, tick, lim, cell_off, run_a, run_b, act_run, act_off, st_index,
+                    st_start, st_x0, st_target, left, remaining, enter, it_t, it_k, it_m, it_n,
+                    it_pos)
+        return
+    if kind == PAUSE:
+        dur = max(lim[r, 3] - st_x0[r], 0.0)
+    else:
+        angle = abs(run_turn[act_run[ci]]) - st_x0[r]
+        dur = sc_duration(sc_make(max(angle, 0.0), lim[r, 4], lim[r, 5], lim[r, 6]))
+    it_t[r, 0], it_k[r, 0], it_m[r, 0] = st_start[r] + dur, END, -1
+    it_n[r] = 1
+    it_pos[r] = 0
+
+
+@numba.njit(cache=True)
+def _resume(r, t, size, seq, ht, hk, hs, hr, hm, geo, tick, lim, cell_off, run_a, run_b, act_run,
+            act_off, st_index, st_start, st_x0, st_target, st_hold, left, remaining, enter,
+            it_t, it_k, it_m, it_n, it_pos, waiting_on, hold_s):
+    """A held robot's cell is released: on from the stop, now."""
+    hold_s[r] += t - st_start[r]
+    st_start[r], st_x0[r], st_target[r], st_hold[r] = t, st_target[r], math.nan, -1
+    waiting_on[r] = -1
+    _plan_drive(r, t, geo, tick, lim, cell_off, run_a, run_b, act_run, act_off, st_index,
+                st_start, st_x0, st_target, left, remaining, enter, it_t, it_k, it_m, it_n, it_pos)
+    size = _push(ht, hk, hs, hr, hm, size, it_t[r, 0], it_k[r, 0], seq, r, -2)
+    return size, seq + 1
+
+
+@dataclass(frozen=True, eq=False)
+class FlatGraph:
+    """An ADG and its robots' actions as the kernel's CSR arrays (module docstring)."""
+
+    cell_off: np.ndarray  # (N + 1,) robot r's cells are global cells cell_off[r] ..
+    run_off: np.ndarray  # (N + 1,) its runs run_off[r] .. (a, b indices into its own cells)
+    run_a: np.ndarray
+    run_b: np.ndarray
+    run_turn: np.ndarray
+    act_off: np.ndarray  # (N + 1,) its actions act_off[r] ..; act_run: global run index
+    act_kind: np.ndarray
+    act_run: np.ndarray
+    dep_ptr: np.ndarray  # per global cell: the (q, i) it waits for
+    dep_q: np.ndarray
+    dep_i: np.ndarray
+    dnt_ptr: np.ndarray  # per global cell: the (r, j) its leave may release, in the ADG's order
+    dnt_r: np.ndarray
+    dnt_j: np.ndarray
+    max_items: int
+
+
+def flatten(adg: ActionGraph) -> FlatGraph:
+    """The flat arrays of `adg` (computed once per graph and kept on it)."""
+    cached = adg.__dict__.get("_flat")
+    if cached is not None:
+        return cached
+    robots = adg.robots
+    n = len(robots)
+    sizes = np.array([ra.moves + 1 for ra in robots], dtype=np.int64)
+    cell_off = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(sizes, out=cell_off[1:])
+    run_off = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum([len(ra.runs) for ra in robots], out=run_off[1:])
+    run_a = np.array([run.a for ra in robots for run in ra.runs], dtype=np.int64)
+    run_b = np.array([run.b for ra in robots for run in ra.runs], dtype=np.int64)
+    run_turn = np.array([run.turn_rad for ra in robots for run in ra.runs], dtype=np.float64)
+    kinds, act_run, act_off = [], [], [0]
+    for r, acts in enumerate(fleet_actions(adg)):
+        for act in acts:
+            kinds.append(act.kind)
+            act_run.append(run_off[r] + act.run if act.run >= 0 else -1)
+        act_off.append(len(kinds))
+    if adg.__dict__.get("_edges") is not None:  # build_adg's edge arrays: no per-cell Python
+        r, q, i, j = adg.__dict__["_edges"]
+    else:
+        rows = [(rr, qq, ii, jj) for rr, per in enumerate(adg.deps) for jj, d in enumerate(per)
+                for qq, ii in d]
+        r, q, i, j = np.array(rows, dtype=np.int64).reshape(-1, 4).T
+    g_to = cell_off[r] + j  # the waiting cell
+    g_from = cell_off[q] + i  # the cell whose leave releases it
+    o = np.argsort(g_to, kind="stable")
+    dep_ptr = np.zeros(cell_off[-1] + 1, dtype=np.int64)
+    np.cumsum(np.bincount(g_to, minlength=cell_off[-1]), out=dep_ptr[1:])
+    # dependents in the ADG's order: the edges, listed by (r, j) (build_adg's order, and the
+    # order of the loop above), sorted stably by the releasing cell
+    o2 = np.argsort(g_from, kind="stable")
+    dnt_ptr = np.zeros(cell_off[-1] + 1, dtype=np.int64)
+    np.cumsum(np.bincount(g_from, minlength=cell_off[-1]), out=dnt_ptr[1:])
+    longest = int((run_b - run_a).max()) + 1 if len(run_a) else 1
+    flat = FlatGraph(
+        cell_off, run_off, run_a, run_b, run_turn,
+        np.array(act_off, dtype=np.int64), np.array(kinds, dtype=np.int64),
+        np.array(act_run, dtype=np.int64),
+        dep_ptr, q[o], i[o], dnt_ptr, r[o2], j[o2], 2 * longest + 2,
+    )
+    adg.__dict__["_flat"] = flat
+    return flat
