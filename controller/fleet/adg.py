@@ -31,8 +31,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
+
+from controller.fleet.cycles import unordered_events
 
 DIRS = {(1, 0): 0.0, (0, 1): math.pi / 2, (-1, 0): math.pi, (0, -1): -math.pi / 2}
 
@@ -72,12 +75,13 @@ class RobotActions:
 class ActionGraph:
     """The ADG: per robot its actions, and per robot and cell index the events it waits for.
 
-    `deps[r][m]` lists (q, i): robot r may enter its cell m only after robot q has left its
-    cell i (reduced). `dependents[q][i]` is the inverse: who may go on once q leaves cell i."""
+    `dep_edges` = (r, q, i, j) arrays: robot r may enter its cell j only after robot q has left
+    its cell i (reduced), sorted by (r, q, j). `deps[r][m]` lists the (q, i) of r's cell m;
+    `dependents[q][i]` is the inverse, (r, j) in that order: who may go on once q leaves cell i.
+    Both are built from the arrays on first use (the prediction reads the arrays only)."""
 
     robots: tuple[RobotActions, ...]
-    deps: tuple[tuple[tuple[tuple[int, int], ...], ...], ...]
-    dependents: tuple[dict[int, tuple[tuple[int, int], ...]], ...]
+    dep_edges: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
     cell_size_m: float
     edges_before_reduction: int
 
@@ -87,7 +91,21 @@ class ActionGraph:
 
     @property
     def edges(self) -> int:
-        return sum(len(d) for r in self.deps for d in r)
+        return len(self.dep_edges[0])
+
+    @cached_property
+    def deps(self) -> tuple[tuple[tuple[tuple[int, int], ...], ...], ...]:
+        out: list[list[list[tuple[int, int]]]] = [[[] for _ in range(ra.moves + 1)] for ra in self.robots]
+        for rr, qq, ii, jj in zip(*(a.tolist() for a in self.dep_edges), strict=True):
+            out[rr][jj].append((qq, ii))
+        return tuple(tuple(tuple(d) for d in per) for per in out)
+
+    @cached_property
+    def dependents(self) -> tuple[dict[int, tuple[tuple[int, int], ...]], ...]:
+        out: list[dict[int, list[tuple[int, int]]]] = [dict() for _ in range(self.agents)]
+        for rr, qq, ii, jj in zip(*(a.tolist() for a in self.dep_edges), strict=True):
+            out[qq].setdefault(ii, []).append((rr, jj))
+        return tuple({k: tuple(v) for k, v in d.items()} for d in out)
 
 
 def _wrap(a: float) -> float:
@@ -101,33 +119,85 @@ def robot_actions(path: np.ndarray) -> RobotActions:
     keep[1:] = (path[1:] != path[:-1]).any(axis=1)
     cells = path[keep]
     steps = np.flatnonzero(keep)
+    moves = cells[1:] - cells[:-1]
+    bad = np.flatnonzero(np.abs(moves).sum(axis=1) != 1)
+    if len(bad):
+        m = int(bad[0])
+        raise ValueError(
+            f"path jumps from {tuple(cells[m].tolist())} to {tuple(cells[m + 1].tolist())} "
+            "(not a 4-neighbour)"
+        )
+    # a run starts where the move changes; its heading is its move's direction
+    turns = np.concatenate([[True], (moves[1:] != moves[:-1]).any(axis=1)]) if len(moves) else []
+    bounds = [int(v) for v in np.flatnonzero(turns)] + [len(moves)]
     runs: list[Run] = []
     heading = None
-    m = 0
-    moves = [tuple(d) for d in (cells[1:] - cells[:-1]).tolist()]  # python ints: cheap to compare
-    while m < len(cells) - 1:
-        d = moves[m]
-        if d not in DIRS:
-            raise ValueError(
-                f"path jumps from {tuple(cells[m])} to {tuple(cells[m + 1])} (not a 4-neighbour)"
-            )
-        b = m + 1
-        while b < len(cells) - 1 and moves[b] == d:
-            b += 1
-        h = DIRS[d]
+    for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+        h = DIRS[(int(moves[a, 0]), int(moves[a, 1]))]
         turn = 0.0 if heading is None else _wrap(h - heading)
         if heading is not None and abs(abs(turn) - math.pi) < 1e-9:
             turn = math.pi  # a reversal: turn left by half a revolution
-        runs.append(Run(m, b, h, turn))
+        runs.append(Run(a, b, h, turn))
         heading = h
-        m = b
     return RobotActions(cells, steps, tuple(runs))
+
+
+def fleet_robot_actions(paths: np.ndarray) -> tuple[RobotActions, ...]:
+    """`robot_actions` of every agent of `paths` (N, T + 1, 2) at once (the same values)."""
+    paths = np.asarray(paths, dtype=np.int64)
+    n = len(paths)
+    if n == 0:
+        return ()
+    keep = np.ones(paths.shape[:2], dtype=bool)
+    keep[:, 1:] = (paths[:, 1:] != paths[:, :-1]).any(axis=2)
+    owner, steps = np.nonzero(keep)  # row-major: robot by robot, steps in order
+    cells = paths[owner, steps]
+    sizes = keep.sum(axis=1)
+    off = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(sizes, out=off[1:])
+    moves = cells[1:] - cells[:-1]  # moves[g] from global cell g to g + 1 (across robots: unused)
+    is_move = np.ones(len(moves), dtype=bool)
+    is_move[off[1:-1] - 1] = False  # the last cell of a robot to the first of the next
+    bad = np.flatnonzero(is_move & (np.abs(moves).sum(axis=1) != 1))
+    if len(bad):
+        g = int(bad[0])
+        raise ValueError(
+            f"path jumps from {tuple(cells[g].tolist())} to {tuple(cells[g + 1].tolist())} "
+            "(not a 4-neighbour)"
+        )
+    starts = is_move.copy()
+    starts[1:] &= ~(is_move[:-1] & (moves[1:] == moves[:-1]).all(axis=1))  # a run starts here
+    run_g = np.flatnonzero(starts)
+    run_robot = np.searchsorted(off, run_g, side="right") - 1
+    run_a = run_g - off[run_robot]
+    run_end = np.empty(len(run_g), dtype=np.int64)  # where the next run starts, or the last cell
+    run_end[:-1] = run_g[1:]
+    if len(run_g):
+        run_end[-1] = off[-1] - 1
+    last = np.r_[run_robot[1:] != run_robot[:-1], True] if len(run_g) else run_g.astype(bool)
+    run_end[last] = off[run_robot[last] + 1] - 1
+    run_b = run_end - off[run_robot]
+    dirs = [DIRS[(int(dx), int(dy))] for dx, dy in moves[run_g].tolist()]
+    per: list[list[Run]] = [[] for _ in range(n)]
+    heading = None
+    prev_robot = -1
+    for a, b, rr, h in zip(run_a.tolist(), run_b.tolist(), run_robot.tolist(), dirs, strict=True):
+        if rr != prev_robot:
+            heading, prev_robot = None, rr
+        turn = 0.0 if heading is None else _wrap(h - heading)
+        if heading is not None and abs(abs(turn) - math.pi) < 1e-9:
+            turn = math.pi  # a reversal: turn left by half a revolution
+        per[rr].append(Run(a, b, h, turn))
+        heading = h
+    return tuple(
+        RobotActions(cells[off[r]:off[r + 1]], steps[off[r]:off[r + 1]], tuple(per[r])) for r in range(n)
+    )
 
 
 def build_adg(paths: np.ndarray, cell_size_m: float = 1.0) -> ActionGraph:
     """The ADG of a MAPF plan's `paths` (N, T + 1, 2): actions, dependencies, reduced."""
     paths = np.asarray(paths, dtype=np.int64)
-    robots = tuple(robot_actions(p) for p in paths)
+    robots = fleet_robot_actions(paths)
     n = len(robots)
     # Visits of every cell in plan order (cell, entry step, robot, index of the cell on its path);
     # each visitor waits for the previous visitor to leave (its own earlier visits aside).
@@ -153,57 +223,32 @@ def build_adg(paths: np.ndarray, cell_size_m: float = 1.0) -> ActionGraph:
     prev = np.concatenate([[-1], np.maximum.accumulate(key)[:-1]])
     keep = key > prev  # i above the running maximum of its group (the first of a group always)
     r, q, i, j = r[keep], q[keep], i[keep], j[keep]
-    deps: list[list[list[tuple[int, int]]]] = [[[] for _ in range(ra.moves + 1)] for ra in robots]
-    dependents: list[dict[int, list[tuple[int, int]]]] = [dict() for _ in range(n)]
-    for rr, qq, ii, jj in zip(r.tolist(), q.tolist(), i.tolist(), j.tolist(), strict=True):
-        deps[rr][jj].append((qq, ii))
-        dependents[qq].setdefault(ii, []).append((rr, jj))
-    return ActionGraph(
-        robots,
-        tuple(tuple(tuple(d) for d in per) for per in deps),
-        tuple({k: tuple(v) for k, v in d.items()} for d in dependents),
-        float(cell_size_m),
-        before,
-    )
+    return ActionGraph(robots, (r, q, i, j), float(cell_size_m), before)
 
 
 def find_cycle(adg: ActionGraph) -> list[tuple[int, int]] | None:
     """A cycle of waits, as (robot, cell index) entries, or None when the graph is acyclic.
 
     Kahn's algorithm over the events enter(r, m) (m >= 1) and leave(r, m) (m < M), with each
-    robot's own order and the dependencies as edges."""
+    robot's own order and the dependencies as edges (`cycles.unordered_events`)."""
     # Event ids: per robot 2 M events in order e1 l0 e2 l1 ... eM l(M-1): enter(m) = 2(m-1),
     # leave(m) = 2m + 1 (both offset by the robot's base).
-    base = [0]
-    for ra in adg.robots:
-        base.append(base[-1] + 2 * ra.moves)
-    total = base[-1]
-    indeg = np.zeros(total, dtype=np.int64)
-    out: list[list[int]] = [[] for _ in range(total)]
-    for r, ra in enumerate(adg.robots):
-        for k in range(2 * ra.moves - 1):
-            out[base[r] + k].append(base[r] + k + 1)
-            indeg[base[r] + k + 1] += 1
-        for m in range(1, ra.moves + 1):
-            for q, i in adg.deps[r][m]:
-                out[base[q] + 2 * i + 1].append(base[r] + 2 * (m - 1))
-                indeg[base[r] + 2 * (m - 1)] += 1
-    stack = list(np.flatnonzero(indeg == 0))
-    seen = 0
-    while stack:
-        e = stack.pop()
-        seen += 1
-        for f in out[e]:
-            indeg[f] -= 1
-            if indeg[f] == 0:
-                stack.append(f)
-    if seen == total:
+    base = np.zeros(adg.agents + 1, dtype=np.int64)
+    np.cumsum([2 * ra.moves for ra in adg.robots], out=base[1:])
+    total = int(base[-1])
+    r, q, i, j = adg.dep_edges
+    src = base[q] + 2 * i + 1
+    dst = base[r] + 2 * (j - 1)
+    o = np.argsort(src, kind="stable")
+    ptr = np.zeros(total + 1, dtype=np.int64)
+    np.cumsum(np.bincount(src, minlength=total)[:total], out=ptr[1:])
+    stuck = np.flatnonzero(unordered_events(base, ptr, dst[o]))
+    if not len(stuck):
         return None
-    stuck = np.flatnonzero(indeg > 0)
     owners = np.searchsorted(base, stuck, side="right") - 1
     result = []
     for e, r in zip(stuck.tolist(), owners.tolist(), strict=False):
         k = e - base[r]
         if k % 2 == 0:
-            result.append((int(r), k // 2 + 1))
+            result.append((int(r), int(k // 2 + 1)))
     return result[:16]

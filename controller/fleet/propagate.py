@@ -22,7 +22,6 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from controller.fleet.actions import fleet_actions
 from controller.fleet.adg import ActionGraph
 
 RELEASE, LEAVE, END, CHECK = -1, 0, 1, 3
@@ -478,18 +477,33 @@ def flatten(adg: ActionGraph) -> FlatGraph:
     run_a = np.array([run.a for ra in robots for run in ra.runs], dtype=np.int64)
     run_b = np.array([run.b for ra in robots for run in ra.runs], dtype=np.int64)
     run_turn = np.array([run.turn_rad for ra in robots for run in ra.runs], dtype=np.float64)
-    kinds, act_run, act_off = [], [], [0]
-    for r, acts in enumerate(fleet_actions(adg)):
-        for act in acts:
-            kinds.append(act.kind)
-            act_run.append(run_off[r] + act.run if act.run >= 0 else -1)
-        act_off.append(len(kinds))
-    if adg.__dict__.get("_edges") is not None:  # build_adg's edge arrays: no per-cell Python
-        r, q, i, j = adg.__dict__["_edges"]
-    else:
-        rows = [(rr, qq, ii, jj) for rr, per in enumerate(adg.deps) for jj, d in enumerate(per)
-                for qq, ii in d]
-        r, q, i, j = np.array(rows, dtype=np.int64).reshape(-1, 4).T
+    # actions per robot (actions.action_list): pause, then per run [rotate] drive pause
+    runs_of = np.diff(run_off)
+    rotates = np.zeros(len(run_a), dtype=bool)
+    rotates[:] = run_turn != 0.0
+    rotates[run_off[:-1][runs_of > 0]] = False  # the first run starts facing its way
+    per_run = 2 + rotates.astype(np.int64)  # actions a run adds
+    run_robot = np.repeat(np.arange(n, dtype=np.int64), runs_of)
+    counts = np.bincount(run_robot, weights=per_run, minlength=n).astype(np.int64) + (runs_of > 0)
+    act_off = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(counts, out=act_off[1:])
+    kinds = np.full(act_off[-1], PAUSE, dtype=np.int64)
+    act_run = np.full(act_off[-1], -1, dtype=np.int64)
+    # where each run's actions start: after its robot's first pause and the runs before it
+    before = np.cumsum(per_run) - per_run  # actions of all earlier runs (all robots)
+    first_of_robot = (before[run_off[:-1][runs_of > 0]] if len(run_a) else np.zeros(0, dtype=np.int64))
+    offset = np.zeros(n, dtype=np.int64)
+    offset[runs_of > 0] = first_of_robot
+    at = act_off[run_robot] + 1 + before - offset[run_robot] if len(run_a) else before
+    runs = np.arange(len(run_a), dtype=np.int64)
+    rot_at = at[rotates]
+    kinds[rot_at] = ROTATE
+    act_run[rot_at] = runs[rotates]
+    drive_at = at + rotates
+    kinds[drive_at] = DRIVE
+    act_run[drive_at] = runs
+    act_run[drive_at + 1] = runs  # the pause after it (its run, as action_list has it)
+    r, q, i, j = adg.dep_edges
     g_to = cell_off[r] + j  # the waiting cell
     g_from = cell_off[q] + i  # the cell whose leave releases it
     o = np.argsort(g_to, kind="stable")

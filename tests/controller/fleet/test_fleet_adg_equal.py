@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from controller.fleet.actions import Geometry
-from controller.fleet.adg import build_adg
+from controller.fleet.adg import build_adg, robot_actions
 from controller.fleet.predict import Propagator
 from planner.mapf import MapfProblem
 from planner.mapf.instances import problem_from_scen
@@ -70,8 +70,12 @@ def some_plans():
 
 
 def test_adg_equals_the_plain_loop(some_plans):
-    for paths in some_plans:
-        adg = build_adg(paths)
+    for paths in some_plans + [np.concatenate([p[:, :1].repeat(p.shape[1], 1), p]) for p in some_plans[:1]]:
+        adg = build_adg(paths)  # (the last plan has robots that never move)
+        for ra, p in zip(adg.robots, paths, strict=True):  # all robots at once = one by one
+            one = robot_actions(p)
+            assert ra.runs == one.runs
+            assert (ra.cells == one.cells).all() and (ra.steps == one.steps).all()
         got = {(r, j, q, i) for r, per in enumerate(adg.deps) for j, d in enumerate(per) for q, i in d}
         assert got == reference_deps(paths)
         inverse = {(r, j, q, i) for q, d in enumerate(adg.dependents) for i, v in d.items() for r, j in v}
