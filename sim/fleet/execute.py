@@ -152,6 +152,7 @@ def _run(client, grid, adg, limits, geo, cfg: FleetConfig, stalls, predicted_mak
         )
     idle = [True] * n
     wake = p.ACTIVATION_STATE_WAKE_UP
+    wake_every = max(1, int(0.5 / dt))  # ticks: a quarter of Bullet's 2 s deactivation time
     for _ in range(cfg.settle_steps):
         p.stepSimulation(physicsClientId=client)
     for s in stalls:
@@ -200,7 +201,11 @@ def _run(client, grid, adg, limits, geo, cfg: FleetConfig, stalls, predicted_mak
             waiting[r] = cmd.waiting
             rb = robots[r]
             moving = cmd.left_radps != 0.0 or cmd.right_radps != 0.0
-            if moving:  # a sleeping body ignores its motors: wake it whenever it is commanded
+            # A sleeping body ignores its motors: wake it when it starts to move, and again
+            # every `wake_every` ticks while it moves (Bullet puts a body to sleep after 2 s
+            # below its sleeping speeds, which a slow turn or a creep can be: a wake-up resets
+            # that clock, so a commanded body never sleeps).
+            if moving and (idle[r] or k % wake_every == 0):
                 p.changeDynamics(rb.body, -1, activationState=wake, physicsClientId=client)
             if moving or not idle[r]:
                 rb.set_wheel_speeds(cmd.left_radps, cmd.right_radps)
