@@ -43,7 +43,7 @@ STATUSES = ("ok", "collision", "deadlock", "timeout")
 class FleetConfig:
     """Physics and control rates, limits of the run, and how often a pose is kept."""
 
-    time_step_s: float = 1.0 / 120.0  # physics step [s]
+    time_step_s: float = 1.0 / 60.0  # physics step [s]
     control_hz: float = 60.0  # follower rate [Hz]; rounded to whole physics steps
     solver_iterations: int = 10  # Bullet's constraint solver iterations (its default is 50)
     deadlock_s: float = 30.0  # no progress for this long with actions left: deadlock [s]
@@ -86,6 +86,7 @@ class FleetExecution:
     cpu_time_s: float
     build_time_s: float
     physics_steps: int
+    leave_s: list[np.ndarray] = field(default_factory=list)  # per robot, per cell: tick its leave was seen
 
     @property
     def finished(self) -> bool:
@@ -184,6 +185,7 @@ def _run(client, grid, adg, limits, geo, cfg: FleetConfig, stalls, predicted_mak
     progress_key = [(-1, -1)] * n
     status = None
     poses = np.zeros((n, 3))
+    leave_s = [np.full(ra.moves + 1, np.nan) for ra in adg.robots]  # the tick each cell's leave was seen
     k = 0
     t0 = time.perf_counter()
     c0 = time.process_time()
@@ -194,7 +196,8 @@ def _run(client, grid, adg, limits, geo, cfg: FleetConfig, stalls, predicted_mak
             poses[r] = rb.pose()
         for r, f in enumerate(followers):
             if not f.done:
-                f.left_cells(poses[r, 0], poses[r, 1])
+                for m in f.left_cells(poses[r, 0], poses[r, 1]):
+                    leave_s[r][m] = t
         waiting = np.zeros(n, dtype=bool)
         for r, f in enumerate(followers):
             cmd = f.step(t, tuple(poses[r]))
@@ -303,6 +306,7 @@ def _run(client, grid, adg, limits, geo, cfg: FleetConfig, stalls, predicted_mak
         cpu_time_s=cpu,
         build_time_s=build,
         physics_steps=k * spt,
+        leave_s=leave_s,
     )
 
 
