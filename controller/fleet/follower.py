@@ -71,6 +71,14 @@ class Follower:
     ) -> None:
         self.ra = robot
         self._cells = robot.cells.tolist()  # plain ints: numpy scalars are slow one at a time
+        self._moves = robot.moves
+        # per run: its start cell's centre, the cosine and sine of its heading, its length
+        c = geometry.cell_size_m
+        self._run_frame = [
+            ((self._cells[run.a][0] - 0.5) * c, (self._cells[run.a][1] - 0.5) * c,
+             math.cos(run.heading_rad), math.sin(run.heading_rad), (run.b - run.a) * c)
+            for run in robot.runs
+        ]
         self.actions = actions
         self.lim = limits
         self.geo = geometry
@@ -165,12 +173,13 @@ class Follower:
         out = []
         st = self.st
         rho = self.geo.rho_m
-        while st.left < self.ra.moves and st.left < self.entered and self._cell_gap(st.left, x, y) >= rho:
+        moves = self._moves
+        while st.left < moves and st.left < self.entered and self._cell_gap(st.left, x, y) >= rho:
             out.append(st.left)
             st.left += 1
         # e(m + 1) follows l(m - 1): a robot that steps aside and back is still in the cell it
         # will re-enter, which is not an entry until it has left the cell in between.
-        while (self.entered < self.ra.moves and st.left >= self.entered
+        while (self.entered < moves and st.left >= self.entered
                and self._cell_gap(self.entered + 1, x, y) < rho):
             self.entered += 1
             if not self.released(self.entered):
@@ -243,13 +252,12 @@ class Follower:
     def _drive(self, t: float, pose) -> FollowerCommand:
         x, y, th = pose
         st = self.st
-        run = self._run()
-        sx, sy = self.centre(run.a)
+        k_run = self.actions[st.index].run
+        run = self.ra.runs[k_run]
+        sx, sy, c, s, length = self._run_frame[k_run]
         h = run.heading_rad
-        c, s = math.cos(h), math.sin(h)
         progress = (x - sx) * c + (y - sy) * s
         e_y = -(x - sx) * s + (y - sy) * c
-        length = (run.b - run.a) * self.geo.cell_size_m
         holding = st.hold >= 0
         if holding:
             if self.released(st.hold):

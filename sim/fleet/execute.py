@@ -311,18 +311,13 @@ def _run(client, grid, adg, limits, geo, cfg: FleetConfig, stalls, predicted_mak
 
 
 def _near_pairs(poses: np.ndarray, reach: float) -> list[tuple[int, int]]:
-    """Robot pairs whose centres are closer than `reach` (sorted by x, then a sweep)."""
+    """Robot pairs (a < b) whose centres are closer than `reach` (all pairs at once with numpy:
+    100 robots are 4950 distances, cheaper than a Python sweep)."""
     n = len(poses)
     if n < 2:
         return []
-    order = np.argsort(poses[:, 0])
-    xs = poses[order, 0]
-    out = []
-    for a in range(n):
-        b = a + 1
-        while b < n and xs[b] - xs[a] < reach:
-            i, j = int(order[a]), int(order[b])
-            if abs(poses[i, 1] - poses[j, 1]) < reach and math.hypot(*(poses[i, :2] - poses[j, :2])) < reach:
-                out.append((min(i, j), max(i, j)))
-            b += 1
-    return out
+    xy = poses[:, :2]
+    d = xy[:, None, :] - xy[None, :, :]
+    close = np.triu((d * d).sum(axis=2) < reach * reach, 1)
+    a, b = np.nonzero(close)
+    return list(zip(a.tolist(), b.tolist(), strict=True))
