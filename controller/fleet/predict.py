@@ -136,8 +136,8 @@ class Propagator:
         waiting = [(int(r), int(waiting_on[r])) for r in np.flatnonzero(waiting_on >= 0)]
         return Prediction(
             arrival_s=arrival,
-            enter_s=np.split(enter, cuts),
-            leave_s=np.split(leave, cuts),
+            enter_s=np.split(enter, cuts) if n else [],
+            leave_s=np.split(leave, cuts) if n else [],
             holds=holds,
             hold_s=hold_s,
             deadlock=bool(waiting) or bool(np.isnan(arrival).any()),
