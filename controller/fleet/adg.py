@@ -40,6 +40,11 @@ from controller.fleet.cycles import unordered_events
 DIRS = {(1, 0): 0.0, (0, 1): math.pi / 2, (-1, 0): math.pi, (0, -1): -math.pi / 2}
 
 
+_HEADING = np.full(9, np.nan)  # by (dx + 1) * 3 + (dy + 1)
+for (_dx, _dy), _h in DIRS.items():
+    _HEADING[(_dx + 1) * 3 + _dy + 1] = _h
+
+
 class PlanNotExecutable(ValueError):
     """The plan cannot be executed by dependencies: a cycle of robots each waiting for the next."""
 
@@ -56,11 +61,16 @@ class Run:
 
 @dataclass(frozen=True, eq=False)
 class RobotActions:
-    """One robot's cells (waits dropped), the plan step it first reaches each, and its runs."""
+    """One robot's cells (waits dropped), the plan step it first reaches each, and its runs
+    (`run_table`: the arrays a, b, heading, turn of its runs; `runs`: the same as `Run`s)."""
 
     cells: np.ndarray  # (M + 1, 2) int64, 1-indexed (i, j)
     steps: np.ndarray  # (M + 1,) the plan step it enters each cell
-    runs: tuple[Run, ...]
+    run_table: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+    @cached_property
+    def runs(self) -> tuple[Run, ...]:
+        return tuple(Run(*row) for row in zip(*(c.tolist() for c in self.run_table), strict=True))
 
     @property
     def moves(self) -> int:
@@ -139,7 +149,10 @@ def robot_actions(path: np.ndarray) -> RobotActions:
             turn = math.pi  # a reversal: turn left by half a revolution
         runs.append(Run(a, b, h, turn))
         heading = h
-    return RobotActions(cells, steps, tuple(runs))
+    return RobotActions(cells, steps, (
+        np.array([run.a for run in runs], dtype=np.int64), np.array([run.b for run in runs], dtype=np.int64),
+        np.array([run.heading_rad for run in runs]), np.array([run.turn_rad for run in runs]),
+    ))
 
 
 def fleet_robot_actions(paths: np.ndarray) -> tuple[RobotActions, ...]:
@@ -177,20 +190,20 @@ def fleet_robot_actions(paths: np.ndarray) -> tuple[RobotActions, ...]:
     last = np.r_[run_robot[1:] != run_robot[:-1], True] if len(run_g) else run_g.astype(bool)
     run_end[last] = off[run_robot[last] + 1] - 1
     run_b = run_end - off[run_robot]
-    dirs = [DIRS[(int(dx), int(dy))] for dx, dy in moves[run_g].tolist()]
-    per: list[list[Run]] = [[] for _ in range(n)]
-    heading = None
-    prev_robot = -1
-    for a, b, rr, h in zip(run_a.tolist(), run_b.tolist(), run_robot.tolist(), dirs, strict=True):
-        if rr != prev_robot:
-            heading, prev_robot = None, rr
-        turn = 0.0 if heading is None else _wrap(h - heading)
-        if heading is not None and abs(abs(turn) - math.pi) < 1e-9:
-            turn = math.pi  # a reversal: turn left by half a revolution
-        per[rr].append(Run(a, b, h, turn))
-        heading = h
+    code = (moves[run_g, 0] + 1) * 3 + (moves[run_g, 1] + 1)
+    heading = _HEADING[code]
+    first = np.r_[True, run_robot[1:] != run_robot[:-1]] if len(run_g) else run_g.astype(bool)
+    prev = np.r_[0.0, heading[:-1]] if len(run_g) else heading
+    turn = (heading - prev + math.pi) % (2 * math.pi) - math.pi  # _wrap, elementwise
+    turn[np.abs(np.abs(turn) - math.pi) < 1e-9] = math.pi  # a reversal: left by half a revolution
+    turn[first] = 0.0
+    roff = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(run_robot, minlength=n), out=roff[1:])
     return tuple(
-        RobotActions(cells[off[r]:off[r + 1]], steps[off[r]:off[r + 1]], tuple(per[r])) for r in range(n)
+        RobotActions(cells[off[r]:off[r + 1]], steps[off[r]:off[r + 1]],
+                     (run_a[roff[r]:roff[r + 1]], run_b[roff[r]:roff[r + 1]],
+                      heading[roff[r]:roff[r + 1]], turn[roff[r]:roff[r + 1]]))
+        for r in range(n)
     )
 
 

@@ -473,10 +473,13 @@ def flatten(adg: ActionGraph) -> FlatGraph:
     cell_off = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(sizes, out=cell_off[1:])
     run_off = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum([len(ra.runs) for ra in robots], out=run_off[1:])
-    run_a = np.array([run.a for ra in robots for run in ra.runs], dtype=np.int64)
-    run_b = np.array([run.b for ra in robots for run in ra.runs], dtype=np.int64)
-    run_turn = np.array([run.turn_rad for ra in robots for run in ra.runs], dtype=np.float64)
+    np.cumsum([len(ra.run_table[0]) for ra in robots], out=run_off[1:])
+
+    def runs_column(k: int, dtype) -> np.ndarray:
+        return np.concatenate([ra.run_table[k] for ra in robots]).astype(dtype) if n else np.zeros(0, dtype)
+
+    run_a, run_b = runs_column(0, np.int64), runs_column(1, np.int64)
+    run_turn = runs_column(3, np.float64)
     # actions per robot (actions.action_list): pause, then per run [rotate] drive pause
     runs_of = np.diff(run_off)
     rotates = np.zeros(len(run_a), dtype=bool)
