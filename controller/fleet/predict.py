@@ -38,7 +38,7 @@ from controller.fleet.propagate import flatten, propagate
 from planner.motion import RobotLimits
 
 # Item kinds within a robot's current action, in the order they are processed at equal times.
-RELEASE, LEAVE, END, ENTER, CHECK = -1, 0, 1, 2, 3
+RELEASE, LEAVE, END, DECIDE, CHECK = -1, 0, 1, 2, 3
 
 
 @dataclass

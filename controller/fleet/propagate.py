@@ -24,7 +24,7 @@ import numpy as np
 
 from controller.fleet.adg import ActionGraph
 
-RELEASE, LEAVE, END, CHECK = -1, 0, 1, 3
+RELEASE, LEAVE, END, DECIDE, CHECK = -1, 0, 1, 2, 3
 PAUSE, ROTATE, DRIVE = 0, 1, 2
 
 
@@ -329,6 +329,22 @@ def propagate(now0, geo, tick, lim, cell_off, run_off, run_a, run_b, run_turn, a
                                         st_start, st_x0, st_target, st_hold, left, remaining,
                                         enter, it_t, it_k, it_m, it_n, it_pos, waiting_on, hold_s)
             continue
+        if kind == DECIDE:  # the tick at which the follower acts on an action's end
+            if m == -3:  # a drive after a turn: planned with the releases seen by now
+                _plan_action(r, t, geo, tick, lim, cell_off, run_a, run_b, run_turn, act_off,
+                             act_kind, act_run, st_index, st_start, st_x0, st_target, left,
+                             remaining, enter, it_t, it_k, it_m, it_n, it_pos)
+            elif remaining[cell_off[r] + m] > 0:  # at the stop, still not released: hold
+                waiting_on[r] = m
+                continue
+            else:  # released by the tick it stopped at: on from the stop, as if at once
+                st_x0[r], st_target[r], st_hold[r] = st_target[r], math.nan, -1
+                _plan_drive(r, t, geo, tick, lim, cell_off, run_a, run_b, act_run, act_off,
+                            st_index, st_start, st_x0, st_target, left, remaining, enter,
+                            it_t, it_k, it_m, it_n, it_pos)
+            size = _push(ht, hk, hs, hr, hm, size, it_t[r, 0], it_k[r, 0], seq, r, -2)
+            seq += 1
+            continue
         pos = it_pos[r]
         m = it_m[r, pos]
         it_pos[r] = pos + 1
@@ -378,6 +394,11 @@ def propagate(now0, geo, tick, lim, cell_off, run_off, run_a, run_b, run_turn, a
                         break
                 st_hold[r] = hm_
                 st_start[r] = t
+                t_k = math.ceil(t / tick - 1e-9) * tick if tick > 0 else t
+                if t_k > t:  # the follower sees it has stopped at its next tick
+                    size = _push(ht, hk, hs, hr, hm, size, t_k, DECIDE, seq, r, hm_)
+                    seq += 1
+                    continue
                 if remaining[base + hm_] > 0:
                     waiting_on[r] = hm_
                 else:
@@ -393,6 +414,15 @@ def propagate(now0, geo, tick, lim, cell_off, run_off, run_a, run_b, run_turn, a
                 st_done[r] = t
                 continue
             st_start[r], st_x0[r], st_target[r], st_hold[r] = t, 0.0, math.nan, -1
+            ci = act_off[r] + st_index[r]
+            if tick > 0 and act_kind[ci] == DRIVE and act_kind[ci - 1] == ROTATE:
+                # the follower starts this drive at the tick it sees the turn end, with what it
+                # knows then (its start time stays the turn's end)
+                t_k = math.ceil(t / tick - 1e-9) * tick
+                if t_k > t:
+                    size = _push(ht, hk, hs, hr, hm, size, t_k, DECIDE, seq, r, -3)
+                    seq += 1
+                    continue
             _plan_action(r, t, geo, tick, lim, cell_off, run_a, run_b, run_turn, act_off, act_kind,
                          act_run, st_index, st_start, st_x0, st_target, left, remaining, enter,
                          it_t, it_k, it_m, it_n, it_pos)

@@ -71,7 +71,7 @@ def _time_at(curve: SCurve, x: float) -> float:
 
 
 # Item kinds within a robot's current action, in the order they are processed at equal times.
-RELEASE, LEAVE, END, ENTER, CHECK = -1, 0, 1, 2, 3
+RELEASE, LEAVE, END, DECIDE, CHECK = -1, 0, 1, 2, 3
 
 
 @dataclass
@@ -255,6 +255,11 @@ class Propagator:
             seq += 1
         events = 0
 
+        def next_seq() -> int:
+            nonlocal seq
+            seq += 1
+            return seq - 1
+
         def push(r: int) -> None:
             nonlocal seq
             rb = rbs[r]
@@ -271,6 +276,14 @@ class Propagator:
                 st.done_s = t
                 return
             st.start_s, st.x0_m, st.target_m, st.hold = t, 0.0, math.nan, -1
+            act = rb.actions[st.index]
+            if self.tick > 0 and act.kind == DRIVE and rb.actions[st.index - 1].kind == ROTATE:
+                # the follower starts this drive at the tick it sees the turn end, with what it
+                # knows then (its start time stays the turn's end)
+                t_k = math.ceil(t / self.tick - 1e-9) * self.tick
+                if t_k > t:
+                    heapq.heappush(heap, (t_k, DECIDE, next_seq(), r, -3))
+                    return
             self._plan_action(rb, r, left, t)
             push(r)
 
@@ -302,6 +315,20 @@ class Propagator:
                         del waiting_for[(rr, j)]
                         resume(rr, t)
                 continue
+            if kind == DECIDE:  # the tick at which the follower acts on an action's end
+                rb = rbs[r]
+                st = rb.st
+                if m == -3:  # a drive after a turn: planned with the releases seen by now
+                    self._plan_action(rb, r, left, t)
+                    push(r)
+                elif remaining[r][m] > 0:  # at the stop, still not released: hold
+                    rb.waiting_on = m
+                    waiting_for[(r, m)] = r
+                else:  # released by the tick it stopped at: on from the stop, as if at once
+                    st.x0_m, st.target_m, st.hold = st.target_m, math.nan, -1
+                    self._plan_drive(rb, r, left, t)
+                    push(r)
+                continue
             rb = rbs[r]
             st = rb.st
             _, _, m = rb.items[rb.pos]
@@ -322,8 +349,6 @@ class Propagator:
                     if remaining[rr][j] == 0 and (rr, j) in waiting_for:
                         del waiting_for[(rr, j)]
                         resume(rr, t)
-            elif kind == ENTER:
-                enter[r][m] = t
             elif kind == CHECK:
                 if remaining[r][m] > 0:  # not released: brake to the stop before cell m
                     run = robots_adg[r].runs[rb.actions[st.index].run]
@@ -341,6 +366,11 @@ class Propagator:
                     )
                     hm = run.a + k
                     st.hold, st.start_s = hm, t
+                    t_k = math.ceil(t / self.tick - 1e-9) * self.tick if self.tick > 0 else t
+                    if t_k > t:  # the follower sees it has stopped at its next tick
+                        heapq.heappush(heap, (t_k, DECIDE, seq, r, hm))
+                        seq += 1
+                        continue
                     if remaining[r][hm] > 0:
                         rb.waiting_on = hm
                         waiting_for[(r, hm)] = r
