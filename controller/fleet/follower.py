@@ -157,7 +157,14 @@ class Follower:
                 if self.geo.x_in(k) > x0 + 1e-9 and not self.released(m):
                     xs = self.geo.x_stop(k)
                     short = scurve(max(xs - x0, 0.0), lim.v_m_mps, lim.a_max_mps2, lim.j_max_mps3)
-                    self._checks.append((t + deviation_s(short, full), m))
+                    # the control tick the check falls on: the last one at or before the
+                    # deviation instant, with the prediction's tolerance (`predict.py`): an
+                    # instant within 1e-9 ticks below a tick is that tick. Without it, a check
+                    # that lands on a release's tick (a robot following another at cruise
+                    # speed does) fell one tick earlier here than predicted, on float error,
+                    # and braked for a cell released at the next tick (~0.9 s lost).
+                    tc = t + deviation_s(short, full)
+                    self._checks.append((math.floor(tc / self.dt + 1e-9) * self.dt, m))
 
     def _next(self, t: float) -> None:
         self.st.index += 1
@@ -267,7 +274,7 @@ class Follower:
                 self._begin(t, x0)
                 holding = False
         if not holding:
-            while self._checks and self._checks[0][0] < t + self.dt:
+            while self._checks and self._checks[0][0] < t + 0.5 * self.dt:
                 _, m = self._checks.pop(0)
                 if not self.released(m):  # brake: a new target, the stop before cell m
                     xs = self.geo.x_stop(m - run.a)
