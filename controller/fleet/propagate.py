@@ -267,10 +267,6 @@ def propagate(now0, geo, tick, lim, cell_off, run_off, run_a, run_b, run_turn, a
     holds = np.zeros(n, dtype=np.int64)
     hold_s = np.zeros(n)
     waiting_on = np.full(n, -1, dtype=np.int64)
-    owner = np.empty(total, dtype=np.int64)
-    for r in range(n):
-        for g in range(cell_off[r], cell_off[r + 1]):
-            owner[g] = r
     remaining = np.zeros(total, dtype=np.int64)
     for g in range(total):
         cnt = 0
