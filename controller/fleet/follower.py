@@ -71,6 +71,14 @@ class Follower:
     ) -> None:
         self.ra = robot
         self._cells = robot.cells.tolist()  # plain ints: numpy scalars are slow one at a time
+        self._moves = robot.moves
+        # per run: its start cell's centre, the cosine and sine of its heading, its length
+        c = geometry.cell_size_m
+        self._run_frame = [
+            ((self._cells[run.a][0] - 0.5) * c, (self._cells[run.a][1] - 0.5) * c,
+             math.cos(run.heading_rad), math.sin(run.heading_rad), (run.b - run.a) * c)
+            for run in robot.runs
+        ]
         self.actions = actions
         self.lim = limits
         self.geo = geometry
@@ -149,7 +157,14 @@ class Follower:
                 if self.geo.x_in(k) > x0 + 1e-9 and not self.released(m):
                     xs = self.geo.x_stop(k)
                     short = scurve(max(xs - x0, 0.0), lim.v_m_mps, lim.a_max_mps2, lim.j_max_mps3)
-                    self._checks.append((t + deviation_s(short, full), m))
+                    # the control tick the check falls on: the last one at or before the
+                    # deviation instant, with the prediction's tolerance (`predict.py`): an
+                    # instant within 1e-9 ticks below a tick is that tick. Without it, a check
+                    # that lands on a release's tick (a robot following another at cruise
+                    # speed does) fell one tick earlier here than predicted, on float error,
+                    # and braked for a cell released at the next tick (~0.9 s lost).
+                    tc = t + deviation_s(short, full)
+                    self._checks.append((math.floor(tc / self.dt + 1e-9) * self.dt, m))
 
     def _next(self, t: float) -> None:
         self.st.index += 1
@@ -165,12 +180,13 @@ class Follower:
         out = []
         st = self.st
         rho = self.geo.rho_m
-        while st.left < self.ra.moves and st.left < self.entered and self._cell_gap(st.left, x, y) >= rho:
+        moves = self._moves
+        while st.left < moves and st.left < self.entered and self._cell_gap(st.left, x, y) >= rho:
             out.append(st.left)
             st.left += 1
         # e(m + 1) follows l(m - 1): a robot that steps aside and back is still in the cell it
         # will re-enter, which is not an entry until it has left the cell in between.
-        while (self.entered < self.ra.moves and st.left >= self.entered
+        while (self.entered < moves and st.left >= self.entered
                and self._cell_gap(self.entered + 1, x, y) < rho):
             self.entered += 1
             if not self.released(self.entered):
@@ -243,13 +259,12 @@ class Follower:
     def _drive(self, t: float, pose) -> FollowerCommand:
         x, y, th = pose
         st = self.st
-        run = self._run()
-        sx, sy = self.centre(run.a)
+        k_run = self.actions[st.index].run
+        run = self.ra.runs[k_run]
+        sx, sy, c, s, length = self._run_frame[k_run]
         h = run.heading_rad
-        c, s = math.cos(h), math.sin(h)
         progress = (x - sx) * c + (y - sy) * s
         e_y = -(x - sx) * s + (y - sy) * c
-        length = (run.b - run.a) * self.geo.cell_size_m
         holding = st.hold >= 0
         if holding:
             if self.released(st.hold):
@@ -259,7 +274,7 @@ class Follower:
                 self._begin(t, x0)
                 holding = False
         if not holding:
-            while self._checks and self._checks[0][0] < t + self.dt:
+            while self._checks and self._checks[0][0] < t + 0.5 * self.dt:
                 _, m = self._checks.pop(0)
                 if not self.released(m):  # brake: a new target, the stop before cell m
                     xs = self.geo.x_stop(m - run.a)

@@ -43,7 +43,7 @@ STATUSES = ("ok", "collision", "deadlock", "timeout")
 class FleetConfig:
     """Physics and control rates, limits of the run, and how often a pose is kept."""
 
-    time_step_s: float = 1.0 / 120.0  # physics step [s]
+    time_step_s: float = 1.0 / 60.0  # physics step [s]
     control_hz: float = 60.0  # follower rate [Hz]; rounded to whole physics steps
     solver_iterations: int = 10  # Bullet's constraint solver iterations (its default is 50)
     deadlock_s: float = 30.0  # no progress for this long with actions left: deadlock [s]
@@ -86,6 +86,7 @@ class FleetExecution:
     cpu_time_s: float
     build_time_s: float
     physics_steps: int
+    leave_s: list[np.ndarray] = field(default_factory=list)  # per robot, per cell: tick its leave was seen
 
     @property
     def finished(self) -> bool:
@@ -152,6 +153,7 @@ def _run(client, grid, adg, limits, geo, cfg: FleetConfig, stalls, predicted_mak
         )
     idle = [True] * n
     wake = p.ACTIVATION_STATE_WAKE_UP
+    wake_every = max(1, int(0.5 / dt))  # ticks: a quarter of Bullet's 2 s deactivation time
     for _ in range(cfg.settle_steps):
         p.stepSimulation(physicsClientId=client)
     for s in stalls:
@@ -183,6 +185,7 @@ def _run(client, grid, adg, limits, geo, cfg: FleetConfig, stalls, predicted_mak
     progress_key = [(-1, -1)] * n
     status = None
     poses = np.zeros((n, 3))
+    leave_s = [np.full(ra.moves + 1, np.nan) for ra in adg.robots]  # the tick each cell's leave was seen
     k = 0
     t0 = time.perf_counter()
     c0 = time.process_time()
@@ -193,14 +196,19 @@ def _run(client, grid, adg, limits, geo, cfg: FleetConfig, stalls, predicted_mak
             poses[r] = rb.pose()
         for r, f in enumerate(followers):
             if not f.done:
-                f.left_cells(poses[r, 0], poses[r, 1])
+                for m in f.left_cells(poses[r, 0], poses[r, 1]):
+                    leave_s[r][m] = t
         waiting = np.zeros(n, dtype=bool)
         for r, f in enumerate(followers):
             cmd = f.step(t, tuple(poses[r]))
             waiting[r] = cmd.waiting
             rb = robots[r]
             moving = cmd.left_radps != 0.0 or cmd.right_radps != 0.0
-            if moving:  # a sleeping body ignores its motors: wake it whenever it is commanded
+            # A sleeping body ignores its motors: wake it when it starts to move, and again
+            # every `wake_every` ticks while it moves (Bullet puts a body to sleep after 2 s
+            # below its sleeping speeds, which a slow turn or a creep can be: a wake-up resets
+            # that clock, so a commanded body never sleeps).
+            if moving and (idle[r] or k % wake_every == 0):
                 p.changeDynamics(rb.body, -1, activationState=wake, physicsClientId=client)
             if moving or not idle[r]:
                 rb.set_wheel_speeds(cmd.left_radps, cmd.right_radps)
@@ -298,22 +306,18 @@ def _run(client, grid, adg, limits, geo, cfg: FleetConfig, stalls, predicted_mak
         cpu_time_s=cpu,
         build_time_s=build,
         physics_steps=k * spt,
+        leave_s=leave_s,
     )
 
 
 def _near_pairs(poses: np.ndarray, reach: float) -> list[tuple[int, int]]:
-    """Robot pairs whose centres are closer than `reach` (sorted by x, then a sweep)."""
+    """Robot pairs (a < b) whose centres are closer than `reach` (all pairs at once with numpy:
+    100 robots are 4950 distances, cheaper than a Python sweep)."""
     n = len(poses)
     if n < 2:
         return []
-    order = np.argsort(poses[:, 0])
-    xs = poses[order, 0]
-    out = []
-    for a in range(n):
-        b = a + 1
-        while b < n and xs[b] - xs[a] < reach:
-            i, j = int(order[a]), int(order[b])
-            if abs(poses[i, 1] - poses[j, 1]) < reach and math.hypot(*(poses[i, :2] - poses[j, :2])) < reach:
-                out.append((min(i, j), max(i, j)))
-            b += 1
-    return out
+    xy = poses[:, :2]
+    d = xy[:, None, :] - xy[None, :, :]
+    close = np.triu((d * d).sum(axis=2) < reach * reach, 1)
+    a, b = np.nonzero(close)
+    return list(zip(a.tolist(), b.tolist(), strict=True))
