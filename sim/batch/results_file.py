@@ -172,8 +172,8 @@ def validate_row(obj) -> dict:
     return row
 
 
-def _parse_line(raw: bytes) -> dict:
-    """One line (without its newline) as a row, or `RowError`."""
+def _parse_line(raw: bytes, validate=validate_row) -> dict:
+    """One line (without its newline) as a row (checked by `validate`), or `RowError`."""
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -188,7 +188,7 @@ def _parse_line(raw: bytes) -> dict:
         raise RowError(f"not JSON ({exc.msg} at column {exc.colno})") from None
     except RecursionError:
         raise RowError("not JSON (nested too deeply)") from None
-    return validate_row(obj)
+    return validate(obj)
 
 
 def _reject_constant(name: str):
@@ -204,8 +204,11 @@ class Scan:
     torn_tail: bool = False  # the last line has no newline (a write cut short)
 
 
-def scan(path: str | os.PathLike) -> Scan:
-    """Read every line of `path` (missing file: nothing), sorting good rows from bad lines."""
+def scan(path: str | os.PathLike, validate=validate_row) -> Scan:
+    """Read every line of `path` (missing file: nothing), sorting good rows from bad lines.
+
+    `validate` checks one parsed row (default: a single-robot row; the fleet batch passes its
+    own, `sim.batch.fleet_task.validate_fleet_row`)."""
     result = Scan()
     real = results_path(path)  # a device or a FIFO would be read without end
     if not real.exists():
@@ -217,7 +220,7 @@ def scan(path: str | os.PathLike) -> Scan:
         if not raw.strip(b" \t\r"):
             continue  # blank lines carry nothing
         try:
-            result.rows.append(_parse_line(raw.rstrip(b"\r")))
+            result.rows.append(_parse_line(raw.rstrip(b"\r"), validate))
         except RowError as exc:
             result.malformed.append((lineno, str(exc)))
     return result
@@ -232,22 +235,26 @@ def warn_malformed(path: str | os.PathLike, found: Scan) -> None:
         log.warning("%s: %d more malformed rows skipped", path, rest)
 
 
-def read_rows(path: str | os.PathLike) -> list[dict]:
+def read_rows(path: str | os.PathLike, validate=validate_row) -> list[dict]:
     """The valid rows of a results file, in file order; malformed lines are warned about."""
-    found = scan(path)
+    found = scan(path, validate)
     warn_malformed(path, found)
     return found.rows
 
 
-def unique_rows(rows: Iterable[dict]) -> list[dict]:
-    """The first row of each key, in order."""
+def unique_rows(rows: Iterable[dict], key_fields: tuple[str, ...] = ROW_KEY) -> list[dict]:
+    """The first row of each key (the values of `key_fields`), in order."""
     seen, out = set(), []
     for row in rows:
-        key = row_key(row)
+        key = tuple(_hashable(row[k]) for k in key_fields)
         if key not in seen:
             seen.add(key)
             out.append(row)
     return out
+
+
+def _hashable(value):
+    return tuple(value) if isinstance(value, list) else value
 
 
 def repair_tail(path: Path) -> int:
@@ -278,14 +285,14 @@ def jsonable(value):
     return value
 
 
-def encode_row(row: dict) -> bytes:
+def encode_row(row: dict, validate=validate_row) -> bytes:
     """`row` as one JSON line (numpy scalars as numbers, non-finite floats as null), checked
-    against the schema as the readers will parse it: a row they would skip is never written."""
+    (`validate`) as the readers will parse it: a row they would skip is never written."""
     try:  # fast path: plain Python values (numpy scalars through `default`)
         text = json.dumps(row, allow_nan=False, default=_scalar)
     except ValueError:  # a non-finite float somewhere
         text = json.dumps(jsonable(row), allow_nan=False)
-    validate_row(json.loads(text))
+    validate(json.loads(text))
     return text.encode() + b"\n"
 
 
@@ -404,8 +411,9 @@ class ResultsLock:
     /proc/locks for the refusal message. `path` is the real file; read and append through it.
     """
 
-    def __init__(self, results: str | os.PathLike) -> None:
+    def __init__(self, results: str | os.PathLike, command: str = "apso experiment") -> None:
         self.results = Path(results)
+        self.command = command  # who writes such files, for the refusal message
         self.path = results_path(results)
         self._fd: int | None = None
         self._created = False
@@ -435,7 +443,7 @@ class ResultsLock:
             os.close(fd)
             alias = "" if str(self.path) == os.path.abspath(given) else f" (the file {self.path})"
             raise ResultsLocked(
-                f"{given}{alias} is being written by another apso experiment (pid {holder}): wait "
+                f"{given}{alias} is being written by another {self.command} (pid {holder}): wait "
                 "for it to finish, or use another --out"
             ) from None
         try:

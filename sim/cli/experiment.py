@@ -36,17 +36,21 @@ from sim.cli.types import acceleration_pair, cell, given, names, number, point
 
 class _StderrHandler(logging.Handler):
     """Warnings of the runner and the results reader as 'apso experiment: warning: ...' lines
-    on the stderr of the moment (a test may swap sys.stderr)."""
+    on the stderr of the moment (a test may swap sys.stderr); `command` names who warns."""
+
+    command = "apso experiment"
 
     def emit(self, record: logging.LogRecord) -> None:
-        print(f"apso experiment: warning: {record.getMessage()}", file=sys.stderr)
+        print(f"{self.command}: warning: {record.getMessage()}", file=sys.stderr)
 
 
-def _log_to_stderr() -> None:
+def _log_to_stderr(command: str = "apso experiment") -> None:
     logger = logging.getLogger("sim")
-    if not any(isinstance(h, _StderrHandler) for h in logger.handlers):
+    handler = next((h for h in logger.handlers if isinstance(h, _StderrHandler)), None)
+    if handler is None:
         handler = _StderrHandler(logging.WARNING)
         logger.addHandler(handler)
+    handler.command = command
     if logger.level == logging.NOTSET or logger.level > logging.WARNING:
         logger.setLevel(logging.WARNING)
 

@@ -8,9 +8,9 @@ May import planner, controller and the rest of sim; heavy modules are imported i
 
 from __future__ import annotations
 
-from sim.cli.fleet import plan, run
+from sim.cli.fleet import batch, plan, run
 
-COMMANDS = [plan, run]
+COMMANDS = [plan, run, batch]
 
 
 def register(sub) -> None:
@@ -18,7 +18,8 @@ def register(sub) -> None:
         "fleet",
         help="many robots: plan collision-free paths for a fleet (multi-agent path finding)",
         description="Commands for a fleet of robots on one map. `apso fleet plan` solves the "
-        "multi-agent path finding problem of a MovingAI scenario or a task file.",
+        "multi-agent path finding problem of a MovingAI scenario or a task file; `apso fleet run` "
+        "executes one plan in PyBullet; `apso fleet batch` runs many to a resumable results file.",
     )
     fleet_sub = p.add_subparsers(dest="fleet_command", metavar="COMMAND", parser_class=type(p))
     for module in COMMANDS:
