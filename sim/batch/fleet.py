@@ -153,7 +153,7 @@ def _map_file(name: str, map_dir: str) -> Path:
     if not path.is_file():
         raise ValueError(
             f"--maps {name!r}: no map file {str(path)!r}"
-            + ("" if name.endswith(".map") else " (look-up folder: --map-dir)")
+            + ("" if name.endswith(".map") or os.sep in name else " (look-up folder: --map-dir)")
         )
     return path.resolve()
 

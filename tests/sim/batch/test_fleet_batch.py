@@ -191,7 +191,7 @@ def test_the_cli_json_keys_and_resume(tiny, tmp_path, capsys):
         "errors",
         "error_keys",
     ]
-    assert main([*base, "--report", str(tmp_path / "rep")]) == 0
+    assert main([*base, "--report", str(tmp_path / "rep"), "--no-figures"]) == 0
     again = json.loads(capsys.readouterr().out)
     assert list(again) == ["fleet_batch", "report_dir", "report"]
     assert again["fleet_batch"]["ran"] == 0 and again["report"]["rows"] == 1
