@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
 import signal
 import threading
 import time
@@ -64,6 +65,7 @@ FLEET_ROW_FIELDS = (
     "real_time_factor",
     "cpu_real_time_factor",
     "wall_time_s",
+    "load_avg_1min",
 )
 PLAN_STATUSES = ("plan_timeout", "plan_unsolvable")
 RUN_STATUSES = ("ok", "collision", "deadlock", "timeout")
@@ -316,7 +318,15 @@ def run_fleet_task(task: FleetTask) -> dict:
     except Exception as exc:  # noqa: BLE001 - a crash is a row with its status, never a lost key
         row.update(status="crash", error=f"{type(exc).__name__}: {exc}")
     row["wall_time_s"] = time.perf_counter() - t0
+    row["load_avg_1min"] = _load()  # beside every wall time and RTF (a shared machine)
     return row
+
+
+def _load() -> float | None:
+    try:
+        return os.getloadavg()[0]
+    except OSError:
+        return None
 
 
 def run_fleet_task_line(task: FleetTask) -> tuple[bytes, str]:
@@ -374,6 +384,8 @@ def validate_fleet_row(obj) -> dict:
         obj["wall_time_s"],
         "a number >= 0",
     )
+    load = obj["load_avg_1min"]
+    _need(load is None or (_num(load) and load >= 0), "load_avg_1min", load, "a number >= 0 or null")
     if obj["status"] in RUN_STATUSES:
         _need(
             isinstance(obj["plan"], dict) and obj["plan"].get("solved") is True,

@@ -94,6 +94,7 @@ def group_rows(rows: list[dict]) -> list[dict]:
                 "naive_error_pct_median": {k: _median(v) for k, v in naive.items()},
                 "wall_time_s_median": _median([r["wall_time_s"] for r in rs]),
                 "real_time_factor_median": _median([r["real_time_factor"] for r in ran]),
+                "load_avg_1min_median": _median([r.get("load_avg_1min") for r in rs]),
             }
         )
     return out
@@ -190,6 +191,7 @@ def markdown(groups: list[dict], rows: list[dict], header: str = "", figure: str
             *[f"{n} %" for n in naive_names],
             "wall [s]",
             "RTF",
+            "load",
         ],
         [
             [
@@ -206,6 +208,7 @@ def markdown(groups: list[dict], rows: list[dict], header: str = "", figure: str
                 *[_f(g["naive_error_pct_median"].get(n), 1) for n in naive_names],
                 _f(g["wall_time_s_median"], 0),
                 _f(g["real_time_factor_median"]),
+                _f(g["load_avg_1min_median"], 1),
             ]
             for g in groups
         ],
@@ -375,7 +378,7 @@ def build_fleet_report(
     outdir: str | Path,
     figures: bool = True,
     prefix: str = "fleet_batch",
-    header: str = "",
+    header: str | None = None,
 ) -> FleetReport:
     """Write the report of `results` into `outdir` (module docstring)."""
     rows, _ = fleet_rows(results)
@@ -388,6 +391,11 @@ def build_fleet_report(
         raise ValueError(f"report folder {str(outdir)!r} is not a directory")
     outdir.mkdir(parents=True, exist_ok=True)
     groups = group_rows(rows)
+    if header is None:
+        from sim.provenance import provenance_header
+        from sim.reports.experiment import rows_provenance_lines
+
+        header = provenance_header(command="apso fleet batch report") + "\n" + rows_provenance_lines(results)
     outputs = {}
     if figures:
         outputs["figure"] = str(figure(groups, outdir / f"{prefix}.png"))

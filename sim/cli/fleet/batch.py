@@ -95,6 +95,15 @@ def span_type(text: str) -> tuple[float, float]:
     return (a, b)
 
 
+def _load() -> str | None:
+    import os
+
+    try:
+        return " ".join(f"{v:.2f}" for v in os.getloadavg())
+    except OSError:
+        return None
+
+
 def _default_report_dir(results: str) -> Path:
     p = Path(results)
     return p.with_name(p.stem + "_report")
@@ -154,10 +163,27 @@ def batch_command(args: argparse.Namespace) -> dict:
         raise ValueError("apso fleet batch needs " + ", ".join(f"--{m}" for m in missing))
     if args.report and Path(args.report).exists() and not Path(args.report).is_dir():
         raise ValueError(f"--report {args.report!r} is not a directory")  # before the batch runs
-    from sim.batch.fleet import run_fleet_batch
+    import time
 
+    from sim.batch.fleet import run_fleet_batch
+    from sim.provenance import provenance, record_provenance
+
+    spec = _spec(args)
+    # taken before any row is written, so this run's own output cannot make the tree dirty
+    prov = provenance(
+        command="apso fleet batch",
+        maps=args.maps,
+        scens=args.scens,
+        agents=list(args.agents),
+        delays=[str(d) for d in args.delays],
+        delay_s=list(args.delay_s),
+        solver=args.solver,
+        model=args.model,
+        load_avg=_load(),
+    )
+    t0 = time.perf_counter()
     summary = run_fleet_batch(
-        _spec(args),
+        spec,
         args.out,
         executor=args.executor,
         workers=args.workers,
@@ -165,6 +191,8 @@ def batch_command(args: argparse.Namespace) -> dict:
         progress=not args.no_progress,
         start_method=args.start_method,
     )
+    if summary.ran:  # the sidecar the report reads back ("Rows: made by ...")
+        record_provenance(args.out, prov, runs_added=summary.ran, wall_time_s=time.perf_counter() - t0)
     result = {"fleet_batch": summary.to_dict()}
     if args.report is not None:
         result.update(_report(args.out, args.report or _default_report_dir(args.out), not args.no_figures))
