@@ -195,9 +195,9 @@ class Follower:
             if t < stall[1]:
                 self.stalled = True
                 return FollowerCommand(0.0, 0.0, False)
-            self._stall = None
-            self.stalled = False
-            self._resume(t, pose)
+            held, self._stall, self.stalled = self.stalled, None, False
+            if held:  # a stall shorter than a tick never held the wheels: nothing to resume
+                self._resume(t, pose)
         for _ in range(4 + len(self.actions)):
             st = self.st
             if st.index >= len(self.actions):
@@ -325,6 +325,12 @@ class Follower:
             progress = min(progress, st.target_m)
         self._begin(t, progress)
 
+    def _holds(self, now: float) -> bool:
+        """Whether the pending stall will hold the wheels: a control tick (now, or the next one)
+        falls within it. A stall shorter than a tick may fall between two, and `step` ignores it."""
+        t_from, t_to = self._stall
+        return (t_from <= now < t_to) or now + self.dt < t_to
+
     def snapshot(self, now: float) -> RobotState:
         """This robot's state for a re-prediction at `now` (a stalled one as it will resume)."""
         st = self.st
@@ -335,7 +341,7 @@ class Follower:
         act = self.actions[st.index]
         if act.kind == ROTATE:
             out.x0_m = abs(st.x0_m)
-        if self._stall is not None and self._stall[0] < now + self.dt:
+        if self._stall is not None and self._stall[0] < now + self.dt and self._holds(now):
             t_to = self._stall[1]
             out.start_s = t_to
             if act.kind == PAUSE:

@@ -203,3 +203,14 @@ def test_the_cli_json_keys_and_resume(tiny, tmp_path, capsys):
     )
     rep = json.loads(capsys.readouterr().out)
     assert list(rep) == ["results", "report_dir", "report"] and "figure" not in rep["report"]["outputs"]
+
+
+def test_a_stall_shorter_than_a_control_tick_is_safe_and_predicted(tiny, tmp_path):
+    """--delay-s 0:0 (a hostile but valid input). A stall that falls between two control ticks
+    never held the wheels, yet the follower restarted its drive from rest at full speed: one
+    robot drove into a pillar (17 robot-world contacts). Now it is ignored, in the execution and
+    in the re-prediction."""
+    [task] = plan_fleet_tasks(spec(tiny, agents=(1,), delays=(Delays(count=1),), delay_s=(0.0, 0.0)))
+    row = run_fleet_task(task)
+    assert row["status"] == "ok" and row["contacts_robot_world"] == 0 and len(row["stalls"]) == 1
+    assert abs(row["makespan_error_pct"]) < 1e-6 and row["repredictions"]["max_abs_error_pct"] < 1e-6
