@@ -313,6 +313,11 @@ def run_experiment(
         if cut:
             log.warning("%s: cut a last line of %d bytes without its newline (a write cut short)", out, cut)
         found = scan(lock.path)
+        if found.malformed and not found.rows:
+            from sim.batch.fleet_task import validate_fleet_row
+
+            if scan(lock.path, validate_fleet_row).rows:
+                raise ValueError(f"{out} holds apso fleet batch rows, not experiment rows: use another --out")
         warn_malformed(out, found)
         check_compatible(out, found.rows, tasks)
         done = {row_key(r) for r in found.rows}

@@ -214,3 +214,16 @@ def test_a_stall_shorter_than_a_control_tick_is_safe_and_predicted(tiny, tmp_pat
     row = run_fleet_task(task)
     assert row["status"] == "ok" and row["contacts_robot_world"] == 0 and len(row["stalls"]) == 1
     assert abs(row["makespan_error_pct"]) < 1e-6 and row["repredictions"]["max_abs_error_pct"] < 1e-6
+
+
+def test_experiment_and_fleet_batch_refuse_each_others_files(batch, tmp_path):
+    import shutil
+
+    from sim.batch.experiment import ExperimentSpec, run_experiment
+
+    out = tmp_path / "fleet.jsonl"
+    shutil.copy(batch[0], out)
+    before = out.read_bytes()
+    with pytest.raises(ValueError, match="holds apso fleet batch rows"):
+        run_experiment(ExperimentSpec(("map1",), ("astar",), (0,), 0.25), out, workers=1)
+    assert out.read_bytes() == before
