@@ -373,6 +373,26 @@ def fleet_rows(results: str | Path) -> tuple[list[dict], int]:
     return rows, len(found.malformed)
 
 
+def _invocations(results) -> list[str]:
+    """One line per recorded `apso fleet batch` invocation: its values, rows added, wall time and
+    the load average when it started."""
+    from sim.provenance import read_provenance
+
+    out = []
+    for rec in read_provenance(results):
+        st = dict(rec.get("settings") or {})
+        load = st.pop("load_avg", None)
+        st.pop("command", None)
+        what = "; ".join(f"{k} {','.join(map(str, v)) if isinstance(v, list) else v}" for k, v in st.items())
+        wall = rec.get("wall_time_s")
+        out.append(
+            f"- Invocation {rec.get('created_utc', '?')}: {what}; {rec.get('runs_added', 0)} runs added"
+            + ("" if wall is None else f" in {wall:.0f} s")
+            + ("" if load is None else f"; load at start {load}")
+        )
+    return out
+
+
 def build_fleet_report(
     results: str | Path,
     outdir: str | Path,
@@ -395,7 +415,13 @@ def build_fleet_report(
         from sim.provenance import provenance_header
         from sim.reports.experiment import rows_provenance_lines
 
-        header = provenance_header(command="apso fleet batch report") + "\n" + rows_provenance_lines(results)
+        header = "\n".join(
+            [
+                provenance_header(command="apso fleet batch report"),
+                rows_provenance_lines(results),
+                *_invocations(results),
+            ]
+        )
     outputs = {}
     if figures:
         outputs["figure"] = str(figure(groups, outdir / f"{prefix}.png"))
