@@ -17,6 +17,7 @@ the same command runs only the rows FILE does not hold yet.
 from __future__ import annotations
 
 import argparse
+import signal
 from pathlib import Path
 
 from sim.cli.types import given, names, number
@@ -27,6 +28,8 @@ rows and keys:
   delay span (A:B; null without delays). status: ok, collision, deadlock, timeout (simulated
   time), plan_timeout, plan_unsolvable, not_executable (a rotation cycle), wall_timeout, crash.
   A row that failed is a row with its status: a rerun does not repeat it.
+  Ctrl-C or `kill PID` (SIGTERM) stops a batch: the rows written stay, the runs under way are
+  dropped, and the same command later runs only what is missing.
 
 exit status:
   0  the batch ran (whatever its rows' statuses; the report counts them)
@@ -93,6 +96,18 @@ def span_type(text: str) -> tuple[float, float]:
     if not (0 <= a <= b < float("inf")):
         raise argparse.ArgumentTypeError(f"--delay-s needs 0 <= A <= B, got {text!r}")
     return (a, b)
+
+
+def _stop(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _lines(path: str) -> int:
+    try:
+        with open(path, "rb") as fh:
+            return fh.read().count(b"\n")
+    except OSError:
+        return 0
 
 
 def _load() -> str | None:
@@ -182,15 +197,27 @@ def batch_command(args: argparse.Namespace) -> dict:
         load_avg=_load(),
     )
     t0 = time.perf_counter()
-    summary = run_fleet_batch(
-        spec,
-        args.out,
-        executor=args.executor,
-        workers=args.workers,
-        address=args.address,
-        progress=not args.no_progress,
-        start_method=args.start_method,
-    )
+    before = _lines(args.out)
+    old_term = signal.signal(signal.SIGTERM, _stop)  # `kill PID` stops it as Ctrl-C does
+    try:
+        summary = run_fleet_batch(
+            spec,
+            args.out,
+            executor=args.executor,
+            workers=args.workers,
+            address=args.address,
+            progress=not args.no_progress,
+            start_method=args.start_method,
+        )
+    except (KeyboardInterrupt, SystemExit):  # stopped by hand: the rows it added still need their sidecar
+        added = _lines(args.out) - before
+        if added > 0:
+            record_provenance(
+                args.out, prov, runs_added=added, wall_time_s=time.perf_counter() - t0, interrupted=True
+            )
+        raise
+    finally:
+        signal.signal(signal.SIGTERM, old_term)
     if summary.ran:  # the sidecar the report reads back ("Rows: made by ...")
         record_provenance(args.out, prov, runs_added=summary.ran, wall_time_s=time.perf_counter() - t0)
     result = {"fleet_batch": summary.to_dict()}
