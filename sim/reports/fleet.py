@@ -389,6 +389,7 @@ def _invocations(results) -> list[str]:
             f"- Invocation {rec.get('created_utc', '?')}: {what}; {rec.get('runs_added', 0)} runs added"
             + ("" if wall is None else f" in {wall:.0f} s")
             + ("" if load is None else f"; load at start {load}")
+            + ("; stopped before the end (interrupted)" if rec.get("interrupted") else "")
         )
     return out
 
