@@ -13,7 +13,8 @@ PY=.venv/bin/python
 "$PY" -c "import numpy, rerun, mealpy, niapy; assert int(numpy.__version__.split('.')[0]) >= 2, numpy.__version__"
 "$PY" -m ruff check .
 set +e
-"$PY" -m pytest -q
+# -n auto: one pytest-xdist worker per core; loadgroup keeps a file on one worker (tests/conftest.py)
+"$PY" -m pytest -q -n auto --dist loadgroup
 status=$?
 set -e
 if [ "$status" -eq 5 ]; then

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import strategies as st
 
 from worlds.grid import Grid
@@ -29,3 +30,16 @@ def block_maze(seed: int) -> Grid:
     b[:2, :2] = False
     b[-2:, -2:] = False
     return Grid(b)
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """Keep each test file on one pytest-xdist worker, and every Ray test on the same one.
+
+    `scripts/test.sh` runs the suite with `-n auto --dist loadgroup`: a file's module-scoped
+    fixtures (worlds, clusters) are then built once, and no two Ray clusters start at once.
+    Without xdist the marks do nothing.
+    """
+    for item in items:
+        path = item.nodeid.split("::", 1)[0]
+        group = "ray" if path.startswith("tests/sim/batch/ray/") else path
+        item.add_marker(pytest.mark.xdist_group(group))
