@@ -1,4 +1,4 @@
-"""Shared test helpers: hypothesis strategies for random grids."""
+"""Shared test helpers: hypothesis strategies for random grids; the suite's one kernel warm-up."""
 
 from __future__ import annotations
 
@@ -43,3 +43,31 @@ def pytest_collection_modifyitems(config, items) -> None:
         path = item.nodeid.split("::", 1)[0]
         group = "ray" if path.startswith("tests/sim/batch/ray/") else path
         item.add_marker(pytest.mark.xdist_group(group))
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_sessionstart(session) -> None:
+    """Load (or, after an install, compile) the planning kernels once, before any test runs.
+
+    The CLI prints one notice line when it compiles a kernel. Tests of one-line errors read
+    stderr whole, so the first of them to plan in a fresh clone would see two lines; in one
+    process an earlier test had always compiled the kernels first, but pytest-xdist's workers
+    take the files in an order of their own. Run here, in the controller before its workers
+    start (or in the one process without xdist), the compile is paid once and cached on disk.
+    """
+    if hasattr(session.config, "workerinput"):  # an xdist worker: the controller did it
+        return
+    from planner.base import solve
+    from planner.mapf.solvers import warm_up as warm_up_mapf
+    from planner.problem import Problem
+    from planner.registry import algorithm_names, make_planner
+    from sim.world import merge_rectangles
+    from worlds.catalog import load_world
+
+    world = load_world("map1")
+    problem = Problem.from_cells(world.grid, world.start_cell, world.goal_cell, 0.25)
+    for name in algorithm_names():
+        if name not in ("rrt", "birrt", "prm"):  # OMPL: no numba kernels
+            solve(make_planner(name), problem, np.random.default_rng(0))
+    warm_up_mapf()
+    merge_rectangles(world.grid.blocked)

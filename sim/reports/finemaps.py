@@ -24,7 +24,7 @@ MAP_TITLES = {
     "aws_0.02": "aws small warehouse",
     "aws_0.05": "aws small warehouse",
 }
-_META = ("clearance_m", "pairs", "seeds", "once")
+_META = ("clearance_m", "pairs", "seeds", "once", "load_average", "load_average_end")
 
 
 class FineMapsError(ValueError):

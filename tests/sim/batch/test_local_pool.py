@@ -125,14 +125,15 @@ def test_a_spawned_pool_with_as_many_items_as_workers_ends():
 def test_the_pool_reports_where_its_time_went(start):
     """`last_stats`: every item counted once on the worker that ran it, the workers' CPU inside
     `target` (20 ms an item) within their own CPU, and the parent's share measured."""
-    from sim.batch.local_pool import last_stats
+    from sim.batch.local_pool import last_stats, start_method
 
     n = 12
     with deadline(60, f"{n} items on 2 {start}ed workers"):
         for _ in run_pool(list(range(n)), targets.spin, 2, chunksize=2, start=start):
             time.sleep(0.005)  # the consumer holds the generator: counted as the parent's
     st = last_stats()
-    assert st is not None and st.start_method == start and st.workers == 2
+    # fork falls back to spawn when an earlier test in this process loaded rerun, say
+    assert st is not None and st.start_method == start_method(start) and st.workers == 2
     assert sum(st.items) == n and all(k > 0 for k in st.items)
     assert all(r >= 0.02 * k * 0.9 for r, k in zip(st.run_cpu_s, st.items, strict=True))
     assert all(r <= c + 1e-9 for r, c in zip(st.run_cpu_s, st.cpu_s, strict=True))
