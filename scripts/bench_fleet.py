@@ -240,14 +240,17 @@ def write_report(rows: list[dict], load: str) -> None:
         import matplotlib.pyplot as plt
 
         fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
-        for m in sorted({r["map"] for r in rows}):
-            pts = sorted(
-                (r["agents"], 1e3 * r["coordination"]["coordination_cpu_s"])
-                for r in rows
-                if r["map"] == m and r.get("coordination")
-            )
-            if pts:
-                a.plot(*zip(*pts, strict=True), "o-", label=m)
+        colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+        for k, m in enumerate(sorted({r["map"] for r in rows})):
+            colour = colours[k % len(colours)]
+            for scen, style in (("random", "o-"), ("even", "o--")):
+                pts = sorted(
+                    (r["agents"], 1e3 * r["coordination"]["coordination_cpu_s"])
+                    for r in rows
+                    if r["map"] == m and r["scen"] == scen and r.get("coordination")
+                )
+                if pts:
+                    a.plot(*zip(*pts, strict=True), style, color=colour, label=f"{m}, {scen}")
             err = [
                 (r["agents"], abs(ph["makespan_error_pct"]))
                 for r in rows
@@ -256,14 +259,17 @@ def write_report(rows: list[dict], load: str) -> None:
                 if ph["delays"] == 0 and ph["makespan_error_pct"] is not None
             ]
             if err:
-                b.plot(*zip(*sorted(err), strict=True), "s", label=m)
-        a.axhline(50, color="grey", ls="--", lw=0.8)
+                b.plot(*zip(*sorted(err), strict=True), "s", color=colour, label=m)
+        a.axhline(50, color="grey", ls="--", lw=0.8, label="target 50 ms")
         a.set_xlabel("robots N")
         a.set_ylabel("coordination + prediction, CPU [ms]")
+        a.set_title("ADG + cycle check + prediction (one plan each)", fontsize=9)
         a.legend(fontsize=7)
         b.set_xlabel("robots N")
         b.set_ylabel("|predicted - simulated| makespan [%]")
-        b.axhline(1, color="grey", ls="--", lw=0.8)
+        b.set_title("prediction error in PyBullet, no delays", fontsize=9)
+        b.axhline(1, color="grey", ls="--", lw=0.8, label="target 1 %")
+        b.legend(fontsize=7)
         fig.tight_layout()
         fig.savefig(RESULTS / "fleet.png", dpi=110)
     except Exception as exc:  # a report without its figure is still a report
