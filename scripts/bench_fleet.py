@@ -114,12 +114,28 @@ def _coordination_only(args, profile) -> dict:
     return {"rows": rows, "repeats": args.repeats, "loadavg_before": load_before, "loadavg_after": loadavg()}
 
 
-def _physics(grid, paths, profile, plan_summary, delays: int, span, seed: int) -> dict:
+def _physics(grid, paths, profile, plan_summary, delays: int, span, seed: int,
+             prefix_check: bool = False) -> dict:
+    """One physics run; with `prefix_check`, also the same run with only its first k stalls for
+    each k below their count: the re-prediction made at stall k knew stalls 1..k only, so it is
+    checked against the makespan simulated with those alone (physics is deterministic, so that
+    run equals this one until stall k + 1 begins, and its last re-prediction is this one's k-th)."""
+    from sim.fleet.faults import Stall
     from sim.fleet.run import Faults, run_fleet
 
     run = run_fleet(grid, paths, profile, plan_summary=plan_summary, faults=Faults(delays, span, seed))
     r = run.report
     ex, pe = r["execution"], r["prediction_error"]
+    informed = None
+    if pe["after_last_stall"] is not None:
+        informed = [pe["after_last_stall"]["makespan_pct"]]
+        stalls = [Stall(**d) for d in r["faults"]["stalls"]]
+        if prefix_check:
+            for k in range(len(stalls) - 1, 0, -1):
+                sub = run_fleet(grid, paths, profile, plan_summary=plan_summary,
+                                faults=Faults(k, span, seed, stalls=tuple(stalls[:k])))
+                after = sub.report["prediction_error"]["after_last_stall"]
+                informed.insert(0, None if after is None else after["makespan_pct"])
     return {
         "delays": delays,
         "status": ex["status"],
@@ -132,6 +148,9 @@ def _physics(grid, paths, profile, plan_summary, delays: int, span, seed: int) -
         "makespan_error_pct": pe["makespan_pct"],
         "arrival_error_s": pe["arrival_s"],
         "reprediction_error_pct": [rp["error_pct"] for rp in pe["repredictions"]],
+        # re-prediction k against the run with stalls 1..k only (the last: this run); without
+        # --prefix-check only the last, which knew every stall
+        "reprediction_error_pct_informed": informed,
         "total_wait_s": ex["total_wait_s"],
         "naive_error_pct": {k: v["makespan_error_pct"] for k, v in r["naive"].items()},
         "real_time_factor": ex["real_time_factor"],
@@ -167,8 +186,16 @@ def targets(rows: list[dict]) -> dict:
             "target": 0.5, "max": agg([ph["arrival_error_s"]["p95"] for _, ph in free], max)},
         "reprediction_error_pct_after_stalls": {
             "target": 3.0,
-            "max": agg([abs(e) for ph in delayed for e in ph["reprediction_error_pct"] if e is not None],
-                       max)},
+            # each re-prediction against the run with only the stalls it knew of (the last one
+            # of a run: that run; earlier ones: with --prefix-check)
+            "max": agg([abs(e) for ph in delayed
+                        for e in (ph.get("reprediction_error_pct_informed") or []) if e is not None],
+                       max),
+            "checked": sum(1 for ph in delayed
+                           for e in (ph.get("reprediction_error_pct_informed") or []) if e is not None),
+            # against this run's makespan, which later stalls (unknown then) also delayed
+            "max_against_the_full_run": agg(
+                [abs(e) for ph in delayed for e in ph["reprediction_error_pct"] if e is not None], max)},
         "safety": {
             "runs": len(free) + len(delayed),
             "ok": sum(ph["status"] == "ok" for _, ph in free) + sum(ph["status"] == "ok" for ph in delayed),
@@ -216,18 +243,21 @@ def write_report(rows: list[dict], load: str) -> None:
         "",
         "## Physics (N robots in one PyBullet world)",
         "",
-        "| map | scen | N | delays | status | contacts r-r / r-w | deadlock | predicted [s] | simulated [s] | error % | arrival p95 [s] | re-prediction error % (max) | MAPF steps % | Eq. 33 % | executed alone % | RTF wall / CPU |",  # noqa: E501
+        "| map | scen | N | delays | status | contacts r-r / r-w | deadlock | predicted [s] | simulated [s] | error % | arrival p95 [s] | re-prediction error %, max: vs the stalls it knew (checked) / vs the full run | MAPF steps % | Eq. 33 % | executed alone % | RTF wall / CPU |",  # noqa: E501
         "|---|---|---:|---:|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
     for r in rows:
         for ph in r.get("physics", []):
             rp = [abs(e) for e in ph["reprediction_error_pct"] if e is not None]
+            known = [abs(e) for e in (ph.get("reprediction_error_pct_informed") or []) if e is not None]
+            rp_cell = "-" if not rp else (
+                f"{_fmt(max(known) if known else None)} ({len(known)} of {len(rp)}) / {_fmt(max(rp))}")
             ne = ph["naive_error_pct"]
             lines.append(
                 f"| {r['map']} | {r['scen']} | {r['agents']} | {ph['delays']} | {ph['status']} "
                 f"| {ph['contacts_robot_robot']} / {ph['contacts_robot_world']} | {ph['deadlock']} "
                 f"| {_fmt(ph['predicted_makespan_s'])} | {_fmt(ph['simulated_makespan_s'])} | {_fmt(ph['makespan_error_pct'])} "  # noqa: E501
-                f"| {_fmt(ph['arrival_error_s']['p95'], '.3f')} | {_fmt(max(rp) if rp else None)} "
+                f"| {_fmt(ph['arrival_error_s']['p95'], '.3f')} | {rp_cell} "
                 f"| {_fmt(ne.get('mapf_steps'), '.1f')} | {_fmt(ne.get('eq33'), '.1f')} | {_fmt(ne.get('executed_alone'), '.1f')} "  # noqa: E501
                 f"| {_fmt(ph['real_time_factor'])} / {_fmt(ph['cpu_real_time_factor'])} |"
             )
@@ -286,6 +316,9 @@ def main(argv=None) -> int:
     ap.add_argument("--delay-frac", type=float, default=0.1,
                     help="fraction of the robots stalled in the second physics run (0: no such run)")
     ap.add_argument("--delay-s", default="5:20")
+    ap.add_argument("--prefix-check", action="store_true",
+                    help="check each re-prediction after a stall against the same run with only "
+                    "the stalls before it (one more physics run per stall but the last)")
     ap.add_argument("--budget", type=float, default=30.0)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
@@ -341,7 +374,8 @@ def main(argv=None) -> int:
                         }
                         k = max(1, round(args.delay_frac * n))
                         row["physics"] = [
-                            _physics(grid, paths, profile, summary, d, span, args.seed)
+                            _physics(grid, paths, profile, summary, d, span, args.seed,
+                                     args.prefix_check)
                             for d in ((0, k) if args.delay_frac > 0 else (0,))
                         ]
                 rows.append(row)

@@ -346,6 +346,18 @@ class Follower:
         t_from, t_to = self._stall
         return (t_from <= now < t_to) or now + self.dt < t_to
 
+    def _resume_tick(self, t_to: float) -> float:
+        """The control tick a stall ending at t_to releases the wheels at: the first k * dt not
+        before t_to (`step` holds them while t < t_to), so a re-prediction starts the robot
+        where the execution does, on a tick."""
+        dt = self.dt
+        k = math.ceil(t_to / dt)
+        while k > 0 and (k - 1) * dt >= t_to:
+            k -= 1
+        while k * dt < t_to:
+            k += 1
+        return k * dt
+
     def snapshot(self, now: float) -> RobotState:
         """This robot's state for a re-prediction at `now` (a stalled one as it will resume)."""
         st = self.st
@@ -357,7 +369,7 @@ class Follower:
         if act.kind == ROTATE:
             out.x0_m = abs(st.x0_m)
         if self._stall is not None and self._stall[0] < now + self.dt and self._holds(now):
-            t_to = self._stall[1]
+            t_to = self._resume_tick(self._stall[1])
             out.start_s = t_to
             if act.kind == PAUSE:
                 out.x0_m = 0.0

@@ -457,7 +457,13 @@ def _plan_action(r, now, geo, tick, lim, cell_off, run_a, run_b, run_turn, act_o
 def _resume(r, t, size, seq, ht, hk, hs, hr, hm, geo, tick, lim, cell_off, run_a, run_b, act_run,
             act_off, st_index, st_start, st_x0, st_target, st_hold, left, remaining, enter,
             it_t, it_k, it_m, it_n, it_pos, waiting_on, hold_s):
-    """A held robot's cell is released: on from the stop, now."""
+    """A held robot's cell is released: on from the stop, now; or, for a robot stalled while it
+    held (a re-prediction's snapshot starts it at the stall's end, `st_start` > t), at the tick
+    the stall ends, deciding then with the releases seen by then."""
+    if st_start[r] > t:
+        waiting_on[r] = -1
+        size = _push(ht, hk, hs, hr, hm, size, st_start[r], DECIDE, seq, r, st_hold[r])
+        return size, seq + 1
     hold_s[r] += t - st_start[r]
     st_start[r], st_x0[r], st_target[r], st_hold[r] = t, st_target[r], math.nan, -1
     waiting_on[r] = -1

@@ -263,7 +263,12 @@ def _fill(row: dict, report: dict) -> None:
             "robots": int((waits > 0).sum()),
             "holds": int(ex["holds"]),
         },
-        repredictions={"count": len(pe["repredictions"]), "max_abs_error_pct": max(errs) if errs else None},
+        repredictions={
+            "count": len(pe["repredictions"]),
+            "max_abs_error_pct": max(errs) if errs else None,
+            # the one that knew every stall (the earlier ones could not know the later stalls)
+            "after_last_stall_error_pct": (pe["after_last_stall"] or {}).get("makespan_pct"),
+        },
         naive={name: v["makespan_error_pct"] for name, v in report["naive"].items()},
         stalls=report["faults"]["stalls"],
         coordination={

@@ -47,6 +47,9 @@ class Faults:
     delay_span_s: tuple[float, float] = (5.0, 20.0)
     seed: int = 0
     slow: tuple[int, float] | None = None
+    # These stalls exactly, instead of drawing `delays` of them (a re-prediction's check: the
+    # same run with only its first k stalls, `scripts/bench_fleet.py --prefix-check`).
+    stalls: tuple[Stall, ...] | None = None
 
     def to_dict(self) -> dict:
         return {
@@ -174,7 +177,10 @@ def run_fleet(
     arrival_steps = np.array([int(ra.steps[-1]) for ra in adg.robots])
     naive = naive_predictions(adg, arrival_steps, limits)
     rng = np.random.default_rng(faults.seed)
-    stalls = draw_delays(faults.delays, faults.delay_span_s, pred.arrival_s, rng)
+    if faults.stalls is not None:
+        stalls = tuple(sorted(faults.stalls, key=lambda s: (s.start_s, s.robot)))
+    else:
+        stalls = draw_delays(faults.delays, faults.delay_span_s, pred.arrival_s, rng)
     ex = execute_fleet(grid, adg, limits, geo, config, stalls, pred.makespan_s)
     sim_ms = ex.simulated_makespan_s if ex.finished else math.nan
     arr_err = pred.arrival_s - ex.arrival_s
@@ -187,12 +193,15 @@ def run_fleet(
             "arrival_error_s": _stats(per - ex.arrival_s),
         }
     repred = []
-    for rp in ex.repredictions:
+    for k, rp in enumerate(ex.repredictions):
+        # error_pct compares with this run's makespan, which the stalls still to come (unknown
+        # when it was made) also delay: only the last re-prediction knew every stall
         repred.append(
             {
                 "t_s": rp["t_s"],
                 "robot": rp["robot"],
                 "stall_s": rp["stall_s"],
+                "stalls_after": len(ex.repredictions) - 1 - k,
                 "predicted_makespan_s": rp["predicted_makespan_s"],
                 "error_pct": _pct(rp["predicted_makespan_s"], sim_ms),
                 "compute_s": rp["compute_s"],

@@ -7,8 +7,10 @@ Groups are (map, scenario type, delays or not, N). Per group:
   and robot-world contact episodes, deadlocks, release violations, the other statuses;
 - prediction: median and max |predicted - simulated| / simulated makespan [%] over the `ok`
   runs. Without delays this is the prediction made before the run. With delays, the first
-  prediction cannot know the stalls, so the report gives the re-prediction after the last
-  stall (max |error| over the stalls of a run, then over the runs) beside it;
+  prediction cannot know the stalls, so the report gives beside it the re-prediction made at
+  the last stall's onset (the one that knew every stall; max |error| over the runs). The
+  earlier re-predictions cannot know the stalls still to come; `scripts/bench_fleet.py
+  --prefix-check` checks each against the same run with only the stalls before it;
 - waits: total wait per robot [s] (median over runs), and the naive predictions' errors
   (MAPF steps x cell / v, Eq. 33, executed time alone; median over runs);
 - speed: median wall time per run and real-time factor.
@@ -65,7 +67,8 @@ def group_rows(rows: list[dict]) -> list[dict]:
         for r in rs:
             statuses[r["status"]] = statuses.get(r["status"], 0) + 1
         errs = [abs(r["makespan_error_pct"]) for r in ok if r["makespan_error_pct"] is not None]
-        repred = [r["repredictions"]["max_abs_error_pct"] for r in ok if r["repredictions"]]
+        repred = [abs(v) for r in ok if r["repredictions"]
+                  for v in (r["repredictions"].get("after_last_stall_error_pct"),) if v is not None]
         naive = {}
         for r in ok:
             for name, e in (r["naive"] or {}).items():
@@ -171,8 +174,8 @@ def markdown(groups: list[dict], rows: list[dict], header: str = "", figure: str
         "## Prediction and waits",
         "",
         "|error| of the makespan predicted before the run, over the ok runs (with delays it cannot "
-        "know the stalls: read the re-prediction after the stalls beside it). Naive: the "
-        "makespan predictions users get today, median signed error.",
+        "know the stalls: read beside it the re-prediction at the last stall, which knew them "
+        "all). Naive: the makespan predictions users get today, median signed error.",
         "",
     ]
     naive_names = list(dict.fromkeys(n for g in groups for n in g["naive_error_pct_median"]))
@@ -186,7 +189,7 @@ def markdown(groups: list[dict], rows: list[dict], header: str = "", figure: str
             "simulated [s]",
             "median / max \\|error\\| %",
             "arrival p95 [s] (max)",
-            "re-prediction \\|error\\| % (max)",
+            "re-prediction at the last stall \\|error\\| % (max)",
             "wait per robot [s]",
             *[f"{n} %" for n in naive_names],
             "wall [s]",
@@ -253,6 +256,7 @@ def _csv_rows(rows: list[dict]) -> list[dict]:
         "makespan_error_pct",
         "arrival_error_p95_s",
         "reprediction_max_abs_error_pct",
+        "reprediction_after_last_stall_error_pct",
         "contacts_robot_robot",
         "contacts_robot_world",
         "deadlock",
@@ -282,6 +286,7 @@ def _csv_rows(rows: list[dict]) -> list[dict]:
                 r["makespan_error_pct"],
                 (r["arrival_error_s"] or {}).get("p95"),
                 (r["repredictions"] or {}).get("max_abs_error_pct"),
+                (r["repredictions"] or {}).get("after_last_stall_error_pct"),
                 r["contacts_robot_robot"],
                 r["contacts_robot_world"],
                 r["deadlock"],
@@ -297,8 +302,9 @@ def _csv_rows(rows: list[dict]) -> list[dict]:
 
 def figure(groups: list[dict], path: Path) -> Path:
     """Three panels against N: share of ok runs, |makespan error| (median and max, without
-    delays; the re-prediction's max with delays), wait per robot. One colour per map, solid
-    for random and dashed for even scenarios, circles without delays and crosses with."""
+    delays; the re-prediction at the last stall, max, with delays), wait per robot. One colour
+    per map, solid for random and dashed for even scenarios, circles without delays and crosses
+    with."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -344,7 +350,7 @@ def figure(groups: list[dict], path: Path) -> Path:
         ylim=(-0.05, 1.05),
     )
     axes[1].set(
-        title="|makespan error| %: o median, ^ max (no delays);\nx re-prediction after stalls (max)",
+        title="|makespan error| %: o median, ^ max (no delays);\nx re-prediction at the last stall (max)",
         xlabel="robots N",
         ylabel="%",
     )

@@ -290,6 +290,10 @@ class Propagator:
         def resume(r: int, t: float) -> None:  # a held robot's cell is released: move on from the stop
             rb = rbs[r]
             st = rb.st
+            if st.start_s > t:  # stalled while holding: decide at the stall's end
+                rb.waiting_on = -1
+                heapq.heappush(heap, (st.start_s, DECIDE, next_seq(), r, st.hold))
+                return
             hold_s[r] += t - st.start_s
             st.start_s, st.x0_m, st.target_m, st.hold = t, st.target_m, math.nan, -1
             rb.waiting_on = -1

@@ -110,6 +110,23 @@ def test_delays_never_cause_a_contact(seed):
     assert abs(last / ex.simulated_makespan_s - 1) < 0.03
 
 
+def test_a_stall_of_a_robot_that_holds_is_re_predicted():
+    # robot 1 holds behind the stalled robot 0, then stalls itself while it holds, past the
+    # instant robot 0 releases its cell: it goes at its own stall's end, not at the release
+    first, second = Stall(0, 1.5, 4.0), Stall(1, 4.0, 6.0)
+    adg = build_adg(valid(FOLLOW))
+    pred = predict(adg, LIM, GEO, tick_s=FleetConfig().control_dt_s)
+    ex = execute_fleet(GRID, adg, [LIM] * 2, GEO, FleetConfig(), (first, second), pred.makespan_s)
+    assert ex.status == "ok" and ex.contacts_robot_robot == 0 and ex.violations == 0
+    assert len(ex.repredictions) == 2
+    last = ex.repredictions[-1]
+    # robot 1 was holding when its stall began (the case the re-prediction once ignored)
+    assert ex.holds[1] >= 1
+    assert abs(last["predicted_arrival_s"][1] - ex.arrival_s[1]) < 0.1
+    assert abs(last["predicted_makespan_s"] / ex.simulated_makespan_s - 1) < 0.01
+    assert ex.simulated_makespan_s > ex.repredictions[0]["predicted_makespan_s"] + 1.5
+
+
 def test_a_half_turn_turns_once_and_keeps_to_the_cells():
     # out along row 2, back the same way (a pi turn in place), then up: alone, so its time is known
     paths = valid(plan([(2, 2), (3, 2), (4, 2), (3, 2), (2, 2), (2, 3), (2, 4)]))
@@ -136,3 +153,21 @@ def test_a_side_step_lets_the_other_pass_and_counts_no_violation():
     assert ex.status == "ok" and ex.contacts_robot_robot == 0
     assert ex.violations == 0
     assert abs(ex.simulated_makespan_s / pred.makespan_s - 1) < 0.01
+
+
+def test_given_stalls_are_used_and_a_prefix_run_repeats_the_first_re_prediction():
+    from controller.profile import load_profile
+    from sim.fleet.run import Faults, run_fleet
+
+    stalls = (Stall(0, 1.5, 4.0), Stall(1, 4.0, 6.0))
+    full = run_fleet(GRID, FOLLOW, load_profile(None), faults=Faults(2, stalls=stalls)).report
+    assert full["faults"]["stalls"] == [s.to_dict() for s in stalls]
+    rps = full["prediction_error"]["repredictions"]
+    assert [rp["stalls_after"] for rp in rps] == [1, 0]
+    first = run_fleet(GRID, FOLLOW, load_profile(None), faults=Faults(1, stalls=stalls[:1])).report
+    # the same physics until the second stall begins: the same re-prediction at the first
+    (only,) = first["prediction_error"]["repredictions"]
+    assert only["predicted_makespan_s"] == rps[0]["predicted_makespan_s"]
+    # which knew only the first stall: right for the run that had only that one
+    assert abs(first["prediction_error"]["after_last_stall"]["makespan_pct"]) < 1.0
+    assert full["execution"]["simulated_makespan_s"] > first["execution"]["simulated_makespan_s"] + 1.0
