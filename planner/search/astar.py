@@ -10,6 +10,13 @@ blocked cells (`planner.geometry.grown`), with the kernel's answers.
 Ties on f = g + h (Eq. 1-3) are broken by the smaller h, then by first insertion, so a search is
 deterministic. The returned path is the raw chain of cell centres, which is what the paper
 reports as A*'s node count. The search is compiled with numba (a binary heap over arrays).
+
+On a grid of more than `JUMP_MIN_CELLS` cells (Nav2's warehouse map has 1.7 million) `AStar`
+searches the same move table, packed one byte per cell, with jump point search
+(`planner.search.jump`): the same moves and the same optimal length, but another chain of
+equal length may be returned. Smaller grids, the six 20 x 20 paper maps among them, keep the
+search above and its exact paths (Table 6). `grid_path`, which APSO and the reference use for
+their routes, is unchanged.
 """
 
 from __future__ import annotations
@@ -20,14 +27,16 @@ import numba
 import numpy as np
 
 from planner.errors import NoPathFound
-from planner.geometry.grown import decidable, moves_table
+from planner.geometry.grown import decidable, moves_mask, moves_table
 from planner.problem import Path, Problem
+from planner.search.jump import jump_path, pack_moves
 
 # (d_col, d_row) of the 8 moves; index order fixes neighbour order and so tie-breaking.
 MOVES = np.array(
     [(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)], dtype=np.int64
 )
 MOVE_COST = np.hypot(MOVES[:, 0], MOVES[:, 1]).astype(np.float64)
+JUMP_MIN_CELLS = 250_000  # grids above this many cells: jump point search (module docstring)
 
 
 def _allowed_moves(blocked: np.ndarray) -> np.ndarray:
@@ -61,6 +70,15 @@ def move_table(problem: Problem) -> np.ndarray:
     if not decidable(problem.collision):  # cells below ~1e-8 m: one kernel call per move
         return move_table_reference(problem)
     return moves_table(problem.collision, MOVES, True)[0]
+
+
+def move_mask(problem: Problem) -> np.ndarray:
+    """`move_table(problem)` packed into an (H, W) uint8 image, bit d for MOVES[d]."""
+    if problem.clearance_m <= 0.5 * problem.grid.cell_size_m:
+        return pack_moves(_allowed_moves(problem.grid.blocked))
+    if not decidable(problem.collision):
+        return pack_moves(move_table_reference(problem))
+    return moves_mask(problem.collision, MOVES)[0]
 
 
 def move_table_reference(problem: Problem) -> np.ndarray:
@@ -206,6 +224,26 @@ def grid_path(problem: Problem, moves_ok: np.ndarray | None = None) -> np.ndarra
     return np.stack([nodes % w + 1, nodes // w + 1], axis=1)
 
 
+def jump_grid_path(problem: Problem) -> np.ndarray:
+    """An optimal chain of 1-indexed cells like `grid_path`'s (the same length, not always the same
+    cells), found by jump point search over `move_mask`."""
+    w = problem.grid.width
+    (si, sj), (gi, gj) = problem.start_cell, problem.goal_cell
+    nodes = jump_path(move_mask(problem), (sj - 1) * w + (si - 1), (gj - 1) * w + (gi - 1))
+    if len(nodes) == 0:
+        raise NoPathFound(
+            f"no path from cell ({si}, {sj}) to cell ({gi}, {gj}) at clearance {problem.clearance_m:g} m"
+        )
+    return np.stack([nodes % w + 1, nodes // w + 1], axis=1)
+
+
+def astar_cells(problem: Problem) -> np.ndarray:
+    """A*'s chain of cells: `grid_path` up to `JUMP_MIN_CELLS` cells, `jump_grid_path` above."""
+    if problem.grid.width * problem.grid.height > JUMP_MIN_CELLS:
+        return jump_grid_path(problem)
+    return grid_path(problem)
+
+
 def cells_to_path(problem: Problem, cells: np.ndarray) -> np.ndarray:
     """Cell centres in metres of a 1-indexed cell chain, with the exact start and goal at the ends.
 
@@ -229,7 +267,7 @@ class AStar:
     name = "astar"
 
     def plan(self, problem: Problem, rng: np.random.Generator) -> Path:
-        return Path(cells_to_path(problem, grid_path(problem)))
+        return Path(cells_to_path(problem, astar_cells(problem)))
 
     def warm_up(self, problem: Problem) -> None:
         warm_up_kernels()
@@ -248,5 +286,6 @@ def warm_up_kernels() -> None:
     grid = Grid(np.zeros((5, 5), dtype=bool))
     problem = Problem.from_cells(grid, (2, 2), (4, 4), 0.6)
     grid_path(problem)
+    jump_grid_path(problem)
     problem.collision.polylines_valid(np.zeros((1, 3, 2)) + 1.5)
     _WARM = True
