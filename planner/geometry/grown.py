@@ -192,53 +192,26 @@ def _pack(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     return flat.reshape(-1, 2), at
 
 
-@numba.njit(cache=True, inline="always")
-def _move_ok(
-    bpad, dist, pr, pc, r, col, k, moves, check, core, ring, hit, hit_at, amb, amb_at, kblocked, s, c, tol
-):
-    """One move of `_fill_moves` from the free padded cell (pr, pc) = grid cell (r, col):
-    (allowed, kernel asked)."""
-    dc, dr = moves[k, 0], moves[k, 1]
-    if bpad[pr + dr, pc + dc]:
-        return False, False
-    if dc != 0 and dr != 0 and (bpad[pr, pc + dc] or bpad[pr + dr, pc]):
-        return False, False  # no corner cutting
-    if not check:
-        return True, False
-    da, db = dist[pr, pc], dist[pr + dr, pc + dc]
-    if da <= core[k] or db <= core[k]:
-        return False, False
-    for q in range(hit_at[k], hit_at[k + 1]):
-        if bpad[pr + hit[q, 1], pc + hit[q, 0]]:
-            return False, False
-    unsure = ring[k] and (da == core[k] + 1 or db == core[k] + 1)
-    if not unsure:
-        for q in range(amb_at[k], amb_at[k + 1]):
-            if bpad[pr + amb[q, 1], pc + amb[q, 0]]:
-                unsure = True
-                break
-    if unsure:  # within the margin: the kernel decides, on A*'s old endpoints
-        ax = (col + 0.5) * s
-        ay = (r + 0.5) * s
-        bx, by = ax + dc * s, ay + dr * s
-        return segment_valid_compiled(kblocked, s, c, tol, ax, ay, bx, by), True
-    return True, False
-
-
 @numba.njit(cache=True)
 def _fill_moves(
-    bpad, dist, pad, moves, check, core, ring, hit, hit_at, amb, amb_at, kblocked, s, c, tol, far
+    bpad, dist, pad, moves, check, core, ring, hit, hit_at, amb, amb_at, kblocked, s, c, tol, far,
+    packed=False,
 ):
     """The (H, W, n) move table: the no-corner-cutting rules, then (when `check`) the offset
     classes of `classify_offsets` per move; ambiguous moves go to the exact kernel.
 
     A cell whose distance to the nearest blocked cell exceeds `far` (when `check`: beyond every
     move's step, core + 1 and every hit or ambiguous offset, plus one) has no blocked cell
-    anywhere a move's classes look, so all its moves are valid without reading them."""
+    anywhere a move's classes look, so all its moves are valid without reading them.
+
+    `packed`: the same answers as an (H, W) uint8 image instead, bit k for move k (n <= 8), one
+    byte per cell instead of n; the (H, W, n) table is then empty."""
     h = bpad.shape[0] - 2 * pad
     w = bpad.shape[1] - 2 * pad
     n = moves.shape[0]
-    ok = np.zeros((h, w, n), dtype=np.bool_)
+    ok = np.zeros((0, 0, n) if packed else (h, w, n), dtype=np.bool_)
+    mask = np.zeros((h, w) if packed else (0, 0), dtype=np.uint8)
+    full = (1 << n) - 1
     kernel_calls = 0
     for r in range(h):
         pr = r + pad
@@ -247,52 +220,61 @@ def _fill_moves(
             if bpad[pr, pc]:
                 continue
             if check and dist[pr, pc] > far:
-                ok[r, col, :] = True
+                if packed:
+                    mask[r, col] = full
+                else:
+                    ok[r, col, :] = True
                 continue
+            bits = 0
             for k in range(n):
-                good, asked = _move_ok(
-                    bpad, dist, pr, pc, r, col, k, moves, check, core, ring, hit, hit_at, amb, amb_at,
-                    kblocked, s, c, tol,
-                )
-                ok[r, col, k] = good
-                kernel_calls += asked
-    return ok, kernel_calls
-
-
-@numba.njit(cache=True)
-def _fill_mask(bpad, dist, pad, moves, core, ring, hit, hit_at, amb, amb_at, kblocked, s, c, tol, far):
-    """`_fill_moves` with `check`, packed: bit k of cell [r, col] is move k (at most 8 moves).
-    One byte per cell instead of eight is what makes it cheaper on a large map."""
-    h = bpad.shape[0] - 2 * pad
-    w = bpad.shape[1] - 2 * pad
-    n = moves.shape[0]
-    all_moves = (1 << n) - 1
-    out = np.zeros((h, w), dtype=np.uint8)
-    kernel_calls = 0
-    for r in range(h):
-        pr = r + pad
-        for col in range(w):
-            pc = col + pad
-            if bpad[pr, pc]:
-                continue
-            if dist[pr, pc] > far:
-                out[r, col] = all_moves
-                continue
-            m = 0
-            for k in range(n):
-                good, asked = _move_ok(
-                    bpad, dist, pr, pc, r, col, k, moves, True, core, ring, hit, hit_at, amb, amb_at,
-                    kblocked, s, c, tol,
-                )
-                if good:
-                    m |= 1 << k
-                kernel_calls += asked
-            out[r, col] = m
-    return out, kernel_calls
+                dc, dr = moves[k, 0], moves[k, 1]
+                if bpad[pr + dr, pc + dc]:
+                    continue
+                if dc != 0 and dr != 0 and (bpad[pr, pc + dc] or bpad[pr + dr, pc]):
+                    continue  # no corner cutting
+                if not check:
+                    if packed:
+                        bits |= 1 << k
+                    else:
+                        ok[r, col, k] = True
+                    continue
+                da, db = dist[pr, pc], dist[pr + dr, pc + dc]
+                if da <= core[k] or db <= core[k]:
+                    continue
+                bad = False
+                for q in range(hit_at[k], hit_at[k + 1]):
+                    if bpad[pr + hit[q, 1], pc + hit[q, 0]]:
+                        bad = True
+                        break
+                if bad:
+                    continue
+                unsure = ring[k] and (da == core[k] + 1 or db == core[k] + 1)
+                if not unsure:
+                    for q in range(amb_at[k], amb_at[k + 1]):
+                        if bpad[pr + amb[q, 1], pc + amb[q, 0]]:
+                            unsure = True
+                            break
+                if unsure:  # within the margin: the kernel decides, on A*'s old endpoints
+                    ax = (col + 0.5) * s
+                    ay = (r + 0.5) * s
+                    bx, by = ax + dc * s, ay + dr * s
+                    good = segment_valid_compiled(kblocked, s, c, tol, ax, ay, bx, by)
+                    kernel_calls += 1
+                else:
+                    good = True
+                if not good:
+                    continue
+                if packed:
+                    bits |= 1 << k
+                else:
+                    ok[r, col, k] = True
+            if packed:
+                mask[r, col] = bits
+    return ok, mask, kernel_calls
 
 
 def _prepare(col: Collision, moves: np.ndarray, check: bool) -> tuple:
-    """bpad, dist, pad, then what `_fill_moves` and `_fill_mask` take after `moves` (and `check`)."""
+    """bpad, dist, pad, then what `_fill_moves` takes after `moves` and `check`."""
     kblocked, s, c, tol = col.arrays
     if check and not decidable(col):
         raise ValueError(f"cells of {s:g} m are too small for the decision margin")
@@ -323,7 +305,8 @@ def moves_table(col: Collision, moves: np.ndarray, check: bool) -> tuple[np.ndar
     """
     moves = np.ascontiguousarray(moves, dtype=np.int64)
     bpad, dist, pad, *rest = _prepare(col, moves, check)
-    return _fill_moves(bpad, dist, pad, moves, check, *rest)
+    ok, _, calls = _fill_moves(bpad, dist, pad, moves, check, *rest)
+    return ok, calls
 
 
 def moves_mask(col: Collision, moves: np.ndarray) -> tuple[np.ndarray, int]:
@@ -333,7 +316,8 @@ def moves_mask(col: Collision, moves: np.ndarray) -> tuple[np.ndarray, int]:
     if len(moves) > 8:
         raise ValueError(f"a packed move table holds at most 8 moves, got {len(moves)}")
     bpad, dist, pad, *rest = _prepare(col, moves, True)
-    return _fill_mask(bpad, dist, pad, moves, *rest)
+    _, mask, calls = _fill_moves(bpad, dist, pad, moves, True, *rest, True)
+    return mask, calls
 
 
 def _far_radius(moves: np.ndarray, core: np.ndarray, hit: np.ndarray, amb: np.ndarray) -> int:
