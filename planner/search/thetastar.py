@@ -26,6 +26,13 @@ any line-of-sight test or exact distance.
 
 When start and goal share a cell the path is [start, goal] (via the cell centre if the
 direct segment is not valid), as every other planner answers.
+
+On a large fine map (`planner.search.coarse.coarsening` > 1: more than 250,000 cells and a
+clearance of at least 4 cells) the search runs on the conservatively coarsened grid, k x k fine
+cells per coarse cell, and the route, joined to the exact start and goal and checked by the fine
+kernel, is polished on the fine grid (`planner.search.polish`); when the coarse grid has no route
+the fine grid is searched as above. The paper maps and the small fine maps never take this path,
+so their paths are unchanged.
 """
 
 from __future__ import annotations
@@ -40,6 +47,8 @@ from planner.geometry.collision import segment_valid_sat
 from planner.geometry.grown import centres_valid, summed_area
 from planner.problem import Path, Problem
 from planner.search.astar import trace_parents, warm_up_kernels
+from planner.search.coarse import coarse_problem, coarsening, fine_route
+from planner.search.polish import polish
 
 # (dx, dy) neighbour order of the expansion; it fixes which equal-cost update comes first.
 STEPS = np.array([(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)], dtype=np.int64)
@@ -280,29 +289,58 @@ class ThetaStar:
         warm_up_theta()
 
     def plan(self, problem: Problem, rng: np.random.Generator) -> Path:
-        grid, col = problem.grid, problem.collision
-        start, goal = np.array(problem.start), np.array(problem.goal)
-        (si, sj), (gi, gj) = problem.start_cell, problem.goal_cell
-        if (si, sj) == (gi, gj):  # one cell holds both: the direct segment, else via its centre
-            centre = np.array(grid.cell_centre(si, sj))
-            for pts in ([start, goal], [start, centre, goal]):
-                if col.path_valid(np.array(pts)):
-                    return Path(np.array(pts))
-            raise NoPathFound(f"thetastar: no valid path from {problem.start} to {problem.goal} in one cell")
-        usable = centres_valid(problem.collision) & ~grid.blocked
-        blocked, s, c, tol = col.arrays
-        h = grid.height
-        sat = summed_area(blocked, np.int64)
-        first, last = (si - 1) * h + (sj - 1), (gi - 1) * h + (gj - 1)
-        codes = _search(usable, blocked, sat, s, c, tol, STEPS, first, last, start, goal)
-        if len(codes) == 0:
-            raise NoPathFound(
-                f"thetastar: no valid path from {problem.start} to {problem.goal} at clearance "
-                f"{problem.clearance_m:g} m"
-            )
-        pts = np.stack([(codes // h + 0.5) * s, (codes % h + 0.5) * s], axis=1)
-        pts[0], pts[-1] = start, goal
-        return Path(pts)
+        k = coarsening(problem)
+        if k > 1:  # a large fine map: the coarse search, then the fine polish (module docstring)
+            pts = coarse_path(problem, k)
+            if pts is not None:
+                return Path(pts)
+        return Path(fine_path(problem))
+
+
+def fine_path(problem: Problem) -> np.ndarray:
+    """Theta*'s waypoints on the problem's own grid, start and goal included."""
+    grid, col = problem.grid, problem.collision
+    start, goal = np.array(problem.start), np.array(problem.goal)
+    (si, sj), (gi, gj) = problem.start_cell, problem.goal_cell
+    if (si, sj) == (gi, gj):  # one cell holds both: the direct segment, else via its centre
+        centre = np.array(grid.cell_centre(si, sj))
+        for pts in ([start, goal], [start, centre, goal]):
+            if col.path_valid(np.array(pts)):
+                return np.array(pts)
+        raise NoPathFound(f"thetastar: no valid path from {problem.start} to {problem.goal} in one cell")
+    usable = centres_valid(problem.collision) & ~grid.blocked
+    blocked, s, c, tol = col.arrays
+    h = grid.height
+    sat = summed_area(blocked, np.int64)
+    first, last = (si - 1) * h + (sj - 1), (gi - 1) * h + (gj - 1)
+    codes = _search(usable, blocked, sat, s, c, tol, STEPS, first, last, start, goal)
+    if len(codes) == 0:
+        raise NoPathFound(
+            f"thetastar: no valid path from {problem.start} to {problem.goal} at clearance "
+            f"{problem.clearance_m:g} m"
+        )
+    pts = np.stack([(codes // h + 0.5) * s, (codes % h + 0.5) * s], axis=1)
+    pts[0], pts[-1] = start, goal
+    return pts
+
+
+def coarse_path(problem: Problem, k: int) -> np.ndarray | None:
+    """Theta* on the k-times coarser grid (`planner.search.coarse`), joined to the exact start and
+    goal, checked by the fine kernel and polished on the fine grid (`planner.search.polish`, k
+    cells around each vertex); None when the coarse grid has no route or the check fails."""
+    coarse = coarse_problem(problem, k)
+    if coarse is None:
+        return None
+    try:
+        route = fine_path(coarse.problem)
+    except NoPathFound:  # a corridor the coarsening closed
+        return None
+    pts = fine_route(problem, coarse, route)
+    if pts is None:
+        return None
+    arrays = problem.collision.arrays
+    out = polish(pts, arrays, summed_area(arrays[0], np.int64), k)
+    return out if problem.collision.path_valid(out) else pts
 
 
 _WARM = False
@@ -317,5 +355,8 @@ def warm_up_theta() -> None:
 
     blocked = np.zeros((5, 5), dtype=bool)
     blocked[2, 1:4] = True
-    ThetaStar().plan(Problem.from_cells(Grid(blocked), (1, 1), (5, 5), 0.25), np.random.default_rng(0))
+    problem = Problem.from_cells(Grid(blocked), (1, 1), (5, 5), 0.25)
+    ThetaStar().plan(problem, np.random.default_rng(0))
+    big = Problem.from_cells(Grid(np.kron(blocked, np.ones((2, 2), dtype=bool))), (1, 1), (10, 10), 0.25)
+    coarse_path(big, 2)  # the large-map branch: coarsening, anchors, polish
     _WARM = True

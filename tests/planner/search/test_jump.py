@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from planner.geometry.grown import summed_area
 from planner.problem import Problem
 from planner.search import jump
 from planner.search.astar import (
@@ -19,6 +20,9 @@ from planner.search.astar import (
     move_mask,
     move_table,
 )
+from planner.search.coarse import MIN_FACTOR
+from planner.search.polish import polish
+from planner.search.thetastar import coarse_path, fine_path
 from worlds.catalog import list_worlds
 from worlds.generate import far_apart_cells, random_warehouse
 
@@ -113,3 +117,37 @@ def test_start_is_goal_and_unreachable():
     full = np.full((1, 5), 0b00010001, np.uint8)  # east and west moves along one row
     full[0, 0], full[0, 4] = 0b00000001, 0b00010000
     assert list(jump.jump_path(full, 0, 4)) == [0, 1, 2, 3, 4]
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_coarse_theta_on_a_hall_is_valid_and_no_longer_than_fine(seed: int):
+    """Theta*'s large-map branch on a generated 300 x 300 warehouse, each cell split in 2 x 2
+    (600 x 600 cells of 0.05 m), at c = 0.25 m (k = 2): a valid path between the exact start
+    and goal, its length within 1 % of the fine search's (on the Nav2 and aws maps it is
+    shorter; see docs/results/gridsearch.json)."""
+    grid = random_warehouse(300, 300, np.random.default_rng(20 + seed), cell_size_m=0.05)
+    grid = type(grid)(np.kron(grid.blocked, np.ones((2, 2), dtype=bool)), cell_size_m=0.05)
+    s, g = far_apart_cells(grid, np.random.default_rng(seed), 0.25)
+    problem = Problem.from_cells(grid, s, g, 0.25)
+    k = int(0.25 / (2 * 0.05) + 1e-9)  # `coarsening`'s factor, which the grid's size would refuse
+    assert k >= MIN_FACTOR
+    pts = coarse_path(problem, k)
+    assert pts is not None and problem.collision.path_valid(pts)
+    assert tuple(pts[0]) == problem.start and tuple(pts[-1]) == problem.goal
+    fine = fine_path(problem)
+    length = float(np.hypot(*np.diff(pts, axis=0).T).sum())
+    assert length <= 1.01 * float(np.hypot(*np.diff(fine, axis=0).T).sum())
+
+
+def test_polish_only_shortens_and_stays_valid():
+    grid = random_warehouse(120, 90, np.random.default_rng(4), cell_size_m=0.05)
+    for k in range(3):
+        problem = Problem.from_cells(grid, *far_apart_cells(grid, np.random.default_rng(k), 0.1), 0.1)
+        cells = grid_path(problem)
+        pts = (cells - 0.5) * grid.cell_size_m
+        arrays = problem.collision.arrays
+        out = polish(pts, arrays, summed_area(arrays[0], np.int64), 2)
+        assert problem.collision.path_valid(out)
+        assert np.array_equal(out[0], pts[0]) and np.array_equal(out[-1], pts[-1])
+        assert np.hypot(*np.diff(out, axis=0).T).sum() <= np.hypot(*np.diff(pts, axis=0).T).sum() + 1e-9
+        assert len(out) < len(pts)
