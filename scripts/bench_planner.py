@@ -47,9 +47,10 @@ import numpy as np
 
 from planner.base import solve
 from planner.errors import PlanningError
+from planner.problem import Path as PlanPath
 from planner.problem import Problem
 from planner.registry import make_planner
-from planner.search.astar import AStar, grid_path, move_table, warm_up_kernels
+from planner.search.astar import AStar, cells_to_path, grid_path, move_table, warm_up_kernels
 from planner.search.sampling import SamplingParams
 from worlds.catalog import list_worlds, load_world
 from worlds.generate import WarehouseParams, far_apart_cells, random_warehouse
@@ -69,6 +70,7 @@ FINE_MAPS = {  # name: (yaml, cell size [m]; None keeps the image resolution)
 FINE_ALGORITHMS = ("astar", "thetastar", "optimal", "apso", "rrt", "birrt", "prm")
 SECTIONS = (
     "paper", "astar_large", "astar_aws", "scen_rows", "sampling_large", "sampling_paper", "fine_maps",
+    "fine_search",
 )
 SAMPLING = ("rrt", "birrt", "prm")
 
@@ -327,6 +329,70 @@ def fine_maps_section(args) -> dict:
     return out
 
 
+def cells_m(problem: Problem, cells: np.ndarray) -> np.ndarray:
+    """A* chain of cells as AStar's waypoints (metres, exact ends)."""
+    return cells_to_path(problem, cells)
+
+
+def _cpu(fn, repeats: int):
+    """(the median CPU time of `repeats` calls of fn, its last result)."""
+    ts, out = [], None
+    for _ in range(repeats):
+        c0 = time.process_time()
+        out = fn()
+        ts.append(time.process_time() - c0)
+    return float(np.median(ts)), out
+
+
+def fine_search_section(args, repeats: int = 3) -> dict:
+    """See the module docstring: before (full grid) and after (scaled) per pair, one process."""
+    from planner.search.astar import astar_cells
+    from planner.search.thetastar import ThetaStar, fine_path, warm_up_theta
+
+    warm_up_kernels()
+    warm_up_theta()
+    out: dict = {"clearance_m": args.clearance, "pairs": args.pairs, "repeats": repeats,
+                 "load_average": list(os.getloadavg())}
+    theta = ThetaStar()
+    for name in args.fine_maps.split(","):
+        path, cell = FINE_MAPS[name]
+        grid = load_world(path, cell).grid
+        row: dict = {"size": [grid.width, grid.height], "cell_size_m": grid.cell_size_m, "pairs": []}
+        for k in range(args.pairs):
+            s, g = far_apart_cells(grid, np.random.default_rng(k), args.clearance)
+            problem = Problem.from_cells(grid, s, g, args.clearance)
+            t_old, old = _cpu(lambda p=problem: grid_path(p), repeats)
+            t_new, new = _cpu(lambda p=problem: astar_cells(p), repeats)
+            l_old = float(np.hypot(*np.diff(old, axis=0).T).sum())
+            l_new = float(np.hypot(*np.diff(new, axis=0).T).sum())
+            tt_old, th_old = _cpu(lambda p=problem: fine_path(p), repeats)
+            tt_new, th_new = _cpu(lambda p=problem: theta.plan(p, np.random.default_rng(0)).waypoints,
+                                  repeats)
+            c_old = problem.cost_s(PlanPath(th_old))
+            c_new = problem.cost_s(PlanPath(th_new))
+            row["pairs"].append({
+                "astar_cpu_s": [round(t_old, 4), round(t_new, 4)],
+                "astar_length_cells": [round(l_old, 9), round(l_new, 9)],
+                "astar_length_rel_diff": abs(l_new - l_old) / l_old,
+                "astar_same_cells": bool(np.array_equal(old, new)),
+                "astar_cost_s": [round(problem.cost_s(PlanPath(cells_m(problem, old))), 6),
+                                 round(problem.cost_s(PlanPath(cells_m(problem, new))), 6)],
+                "thetastar_cpu_s": [round(tt_old, 4), round(tt_new, 4)],
+                "thetastar_cost_s": [round(c_old, 6), round(c_new, 6)],
+                "thetastar_cost_change_pct": round(100 * (c_new / c_old - 1), 4),
+                "thetastar_valid": bool(problem.collision.path_valid(th_new)),
+            })
+        for key in ("astar_cpu_s", "thetastar_cpu_s"):
+            pairs = row["pairs"]
+            row[f"median_{key}"] = [round(float(np.median([p[key][i] for p in pairs])), 4) for i in (0, 1)]
+        row["max_astar_length_rel_diff"] = max(p["astar_length_rel_diff"] for p in row["pairs"])
+        row["load_1min"] = round(os.getloadavg()[0], 2)
+        out[name] = row
+        print(json.dumps({name: row}), file=sys.stderr, flush=True)
+    out["load_average_end"] = list(os.getloadavg())
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--only", default=",".join(SECTIONS), help=f"sections, of {', '.join(SECTIONS)}")
@@ -381,6 +447,8 @@ def main(argv: list[str] | None = None) -> int:
         out["sampling_paper"] = sampling_paper_section(args)
     if "fine_maps" in only:
         out["fine_maps"] = fine_maps_section(args)
+    if "fine_search" in only:
+        out["fine_search"] = fine_search_section(args)
     json.dump(out, sys.stdout, indent=1)
     sys.stdout.write("\n")
     return 0
