@@ -289,7 +289,7 @@ class ThetaStar:
         warm_up_theta()
 
     def plan(self, problem: Problem, rng: np.random.Generator) -> Path:
-        k = coarsening(problem)
+        k = coarsening(problem) if problem.start_cell != problem.goal_cell else 1
         if k > 1:  # a large fine map: the coarse search, then the fine polish (module docstring)
             pts = coarse_path(problem, k)
             if pts is not None:
