@@ -68,6 +68,14 @@ def _forced(mask, w, y, d):
     """Moves of y that are not pruned, entered by move d from p = y - d (module docstring)."""
     step = _DR[d] * w + _DC[d]
     p = y - step
+    if d % 2 == 0:  # every alternative is there when p and the two cells beside y have all moves
+        s2, s6 = (d + 2) % 8, (d + 6) % 8
+        if (mask[p] & mask[y + _DR[s2] * w + _DC[s2]] & mask[y + _DR[s6] * w + _DC[s6]]) == 255:
+            return 0
+    else:  # ... or when p and its two neighbours beside y have all moves
+        a1, a7 = (d + 1) % 8, (d + 7) % 8
+        if (mask[p] & mask[p + _DR[a1] * w + _DC[a1]] & mask[p + _DR[a7] * w + _DC[a7]]) == 255:
+            return 0
     out = 0
     if d % 2 == 0:  # straight
         for side in (2, 6):  # the two perpendicular directions, d + 2 and d - 2
