@@ -33,6 +33,7 @@ the same segment endpoints A* used to pass. The result is identical to a kernel 
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numba
@@ -73,8 +74,12 @@ class OffsetClasses:
     ambiguous: np.ndarray  # (k, 2) further offsets whose hit is within the margin
 
 
+@functools.lru_cache(maxsize=256)
 def classify_offsets(d: tuple[int, int], s: float, c: float, tol: float, delta: float) -> OffsetClasses:
-    """Sort the integer offsets around a move along `d` (or a point, d = (0, 0)) into classes."""
+    """Sort the integer offsets around a move along `d` (or a point, d = (0, 0)) into classes.
+
+    A pure function of its numbers, cached (~5 ms for A*'s 8 moves at 8 cells of clearance, a
+    twentieth of a plan on Nav2's warehouse map); the offset arrays are read-only."""
     half = 0.5 * s + c - tol
     if not (0 < 2 * delta < s and half > delta):  # see `decidable`
         raise ValueError(f"margin {delta:g} m too coarse for cells of {s:g} m at clearance {c:g} m")
@@ -107,12 +112,10 @@ def classify_offsets(d: tuple[int, int], s: float, c: float, tol: float, delta: 
     rest = ~in_core
     if ring_amb:  # those are read from the distance transform (D == core + 1)
         rest &= (norm_a != core + 1) & (norm_b != core + 1)
-    return OffsetClasses(
-        core=core,
-        ring_ambiguous=bool(ring_amb),
-        hit=q[rest & (verdict == _TRUE)],
-        ambiguous=q[rest & (verdict == _AMB)],
-    )
+    hit, ambiguous = q[rest & (verdict == _TRUE)], q[rest & (verdict == _AMB)]
+    hit.setflags(write=False)
+    ambiguous.setflags(write=False)
+    return OffsetClasses(core=core, ring_ambiguous=bool(ring_amb), hit=hit, ambiguous=ambiguous)
 
 
 def padded_distance(blocked: np.ndarray, pad: int) -> tuple[np.ndarray, np.ndarray]:
