@@ -33,6 +33,7 @@ the same segment endpoints A* used to pass. The result is identical to a kernel 
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numba
@@ -73,8 +74,12 @@ class OffsetClasses:
     ambiguous: np.ndarray  # (k, 2) further offsets whose hit is within the margin
 
 
+@functools.lru_cache(maxsize=256)
 def classify_offsets(d: tuple[int, int], s: float, c: float, tol: float, delta: float) -> OffsetClasses:
-    """Sort the integer offsets around a move along `d` (or a point, d = (0, 0)) into classes."""
+    """Sort the integer offsets around a move along `d` (or a point, d = (0, 0)) into classes.
+
+    A pure function of its numbers, cached (~5 ms for A*'s 8 moves at 8 cells of clearance, a
+    twentieth of a plan on Nav2's warehouse map); the offset arrays are read-only."""
     half = 0.5 * s + c - tol
     if not (0 < 2 * delta < s and half > delta):  # see `decidable`
         raise ValueError(f"margin {delta:g} m too coarse for cells of {s:g} m at clearance {c:g} m")
@@ -107,12 +112,10 @@ def classify_offsets(d: tuple[int, int], s: float, c: float, tol: float, delta: 
     rest = ~in_core
     if ring_amb:  # those are read from the distance transform (D == core + 1)
         rest &= (norm_a != core + 1) & (norm_b != core + 1)
-    return OffsetClasses(
-        core=core,
-        ring_ambiguous=bool(ring_amb),
-        hit=q[rest & (verdict == _TRUE)],
-        ambiguous=q[rest & (verdict == _AMB)],
-    )
+    hit, ambiguous = q[rest & (verdict == _TRUE)], q[rest & (verdict == _AMB)]
+    hit.setflags(write=False)
+    ambiguous.setflags(write=False)
+    return OffsetClasses(core=core, ring_ambiguous=bool(ring_amb), hit=hit, ambiguous=ambiguous)
 
 
 def padded_distance(blocked: np.ndarray, pad: int) -> tuple[np.ndarray, np.ndarray]:
@@ -194,18 +197,24 @@ def _pack(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
 
 @numba.njit(cache=True)
 def _fill_moves(
-    bpad, dist, pad, moves, check, core, ring, hit, hit_at, amb, amb_at, kblocked, s, c, tol, far
+    bpad, dist, pad, moves, check, core, ring, hit, hit_at, amb, amb_at, kblocked, s, c, tol, far,
+    packed=False,
 ):
     """The (H, W, n) move table: the no-corner-cutting rules, then (when `check`) the offset
     classes of `classify_offsets` per move; ambiguous moves go to the exact kernel.
 
     A cell whose distance to the nearest blocked cell exceeds `far` (when `check`: beyond every
     move's step, core + 1 and every hit or ambiguous offset, plus one) has no blocked cell
-    anywhere a move's classes look, so all its moves are valid without reading them."""
+    anywhere a move's classes look, so all its moves are valid without reading them.
+
+    `packed`: the same answers as an (H, W) uint8 image instead, bit k for move k (n <= 8), one
+    byte per cell instead of n; the (H, W, n) table is then empty."""
     h = bpad.shape[0] - 2 * pad
     w = bpad.shape[1] - 2 * pad
     n = moves.shape[0]
-    ok = np.zeros((h, w, n), dtype=np.bool_)
+    ok = np.zeros((0, 0, n) if packed else (h, w, n), dtype=np.bool_)
+    mask = np.zeros((h, w) if packed else (0, 0), dtype=np.uint8)
+    full = (1 << n) - 1
     kernel_calls = 0
     for r in range(h):
         pr = r + pad
@@ -214,8 +223,12 @@ def _fill_moves(
             if bpad[pr, pc]:
                 continue
             if check and dist[pr, pc] > far:
-                ok[r, col, :] = True
+                if packed:
+                    mask[r, col] = full
+                else:
+                    ok[r, col, :] = True
                 continue
+            bits = 0
             for k in range(n):
                 dc, dr = moves[k, 0], moves[k, 1]
                 if bpad[pr + dr, pc + dc]:
@@ -223,7 +236,10 @@ def _fill_moves(
                 if dc != 0 and dr != 0 and (bpad[pr, pc + dc] or bpad[pr + dr, pc]):
                     continue  # no corner cutting
                 if not check:
-                    ok[r, col, k] = True
+                    if packed:
+                        bits |= 1 << k
+                    else:
+                        ok[r, col, k] = True
                     continue
                 da, db = dist[pr, pc], dist[pr + dr, pc + dc]
                 if da <= core[k] or db <= core[k]:
@@ -245,21 +261,24 @@ def _fill_moves(
                     ax = (col + 0.5) * s
                     ay = (r + 0.5) * s
                     bx, by = ax + dc * s, ay + dr * s
-                    ok[r, col, k] = segment_valid_compiled(kblocked, s, c, tol, ax, ay, bx, by)
+                    good = segment_valid_compiled(kblocked, s, c, tol, ax, ay, bx, by)
                     kernel_calls += 1
                 else:
+                    good = True
+                if not good:
+                    continue
+                if packed:
+                    bits |= 1 << k
+                else:
                     ok[r, col, k] = True
-    return ok, kernel_calls
+            if packed:
+                mask[r, col] = bits
+    return ok, mask, kernel_calls
 
 
-def moves_table(col: Collision, moves: np.ndarray, check: bool) -> tuple[np.ndarray, int]:
-    """(H, W, n) bool move table and the number of kernel calls it took.
-
-    A move needs both cells free and, for a diagonal, both side cells free (no corner cutting);
-    with `check` its segment must also be valid for the exact kernel `col` (its grid and clearance).
-    """
+def _prepare(col: Collision, moves: np.ndarray, check: bool) -> tuple:
+    """bpad, dist, pad, then what `_fill_moves` takes after `moves` and `check`."""
     kblocked, s, c, tol = col.arrays
-    moves = np.ascontiguousarray(moves, dtype=np.int64)
     if check and not decidable(col):
         raise ValueError(f"cells of {s:g} m are too small for the decision margin")
     if check:
@@ -278,9 +297,30 @@ def moves_table(col: Collision, moves: np.ndarray, check: bool) -> tuple[np.ndar
     core = np.array([cls.core for cls in classes], dtype=np.int64)
     ring = np.array([cls.ring_ambiguous for cls in classes], dtype=np.bool_)
     far = _far_radius(moves, core, hit, amb)
-    return _fill_moves(
-        bpad, dist, pad, moves, check, core, ring, hit, hit_at, amb, amb_at, kblocked, s, c, tol, far
-    )
+    return bpad, dist, pad, core, ring, hit, hit_at, amb, amb_at, kblocked, s, c, tol, far
+
+
+def moves_table(col: Collision, moves: np.ndarray, check: bool) -> tuple[np.ndarray, int]:
+    """(H, W, n) bool move table and the number of kernel calls it took.
+
+    A move needs both cells free and, for a diagonal, both side cells free (no corner cutting);
+    with `check` its segment must also be valid for the exact kernel `col` (its grid and clearance).
+    """
+    moves = np.ascontiguousarray(moves, dtype=np.int64)
+    bpad, dist, pad, *rest = _prepare(col, moves, check)
+    ok, _, calls = _fill_moves(bpad, dist, pad, moves, check, *rest)
+    return ok, calls
+
+
+def moves_mask(col: Collision, moves: np.ndarray) -> tuple[np.ndarray, int]:
+    """`moves_table(col, moves, True)` packed into an (H, W) uint8 image, bit k for move k (at
+    most 8 moves), and the number of kernel calls: the same answers, an eighth of the memory."""
+    moves = np.ascontiguousarray(moves, dtype=np.int64)
+    if len(moves) > 8:
+        raise ValueError(f"a packed move table holds at most 8 moves, got {len(moves)}")
+    bpad, dist, pad, *rest = _prepare(col, moves, True)
+    _, mask, calls = _fill_moves(bpad, dist, pad, moves, True, *rest, True)
+    return mask, calls
 
 
 def _far_radius(moves: np.ndarray, core: np.ndarray, hit: np.ndarray, amb: np.ndarray) -> int:
