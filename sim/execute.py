@@ -34,7 +34,7 @@ from controller.tracking import Tolerances, Tracker, TrackingGains
 from sim.bullet import p
 from sim.eta import eta_series
 from sim.robot import Robot, RobotSpec
-from sim.world import World, build_world
+from sim.world import World, build_world, obstacle_proximity
 from worlds.grid import Grid
 
 SAMPLE_FIELDS = (
@@ -60,6 +60,11 @@ WALL_LIMIT_MAX_S = 3600.0  # ...but at most this [s]
 
 
 CONTACT_TOL_M = 0.0  # a manifold point counts as a contact at distance <= this [m]
+# The contact query of a physics step is skipped while every obstacle is farther from the robot
+# than its extent + the contact threshold + this margin + its travel in one control tick at
+# TRAVEL_SPEED_BOUND_MPS (faster than any wheel here can drive it: 1.5 m/s for the default).
+PROXIMITY_MARGIN_M = 0.05
+TRAVEL_SPEED_BOUND_MPS = 10.0
 
 
 class ExecutionError(RuntimeError):
@@ -139,6 +144,9 @@ class ExecutionConfig:
     # robot; 1 mm keeps one point per wheel and leaves the trajectory unchanged. Bullet keeps
     # this value process-wide, so `configure_engine` sets it before every run.
     contact_breaking_threshold_m: float = 0.001
+    # Skip a physics step's contact query while no obstacle is within the robot's reach
+    # (sim.world.ObstacleProximity): the same contacts, fewer queries on a big, open map.
+    skip_far_contact_queries: bool = True
     gains: TrackingGains = field(default_factory=TrackingGains)
     tolerances: Tolerances = field(default_factory=Tolerances)
     spec: RobotSpec = field(default_factory=RobotSpec)
@@ -186,6 +194,9 @@ class Execution:
     body_count: int
     shelf_boxes: int
     wall_limited: bool = False  # stopped by the wall-clock limit, not the simulated one
+    # physics steps whose contact query was skipped: every obstacle provably out of reach
+    # (sim.world.ObstacleProximity)
+    unqueried_steps: int = 0
     wall_limit_s: float = math.inf  # that limit [s]
 
     @property
@@ -279,6 +290,16 @@ def _run(client: int, grid: Grid, trajectory: Trajectory, cfg: ExecutionConfig) 
     robot = Robot(client, (start[0], start[1], float(first_heading)), cfg.spec)
     for _ in range(cfg.settle_steps):
         p.stepSimulation(physicsClientId=client)
+    travel = max(TRAVEL_SPEED_BOUND_MPS, 2.0 * cfg.spec.max_wheel_speed_radps * cfg.spec.wheel_radius_m)
+    reach = (
+        robot.extent_m()
+        + cfg.contact_breaking_threshold_m
+        + CONTACT_TOL_M
+        + PROXIMITY_MARGIN_M
+        + travel * cfg.control_dt_s
+    )
+    proximity = obstacle_proximity(grid, reach)
+    gate = cfg.skip_far_contact_queries
     build_time = time.perf_counter() - t_build
 
     tracker = Tracker(trajectory, cfg.spec.drive, cfg.control_dt_s, cfg.gains, cfg.tolerances)
@@ -296,7 +317,7 @@ def _run(client: int, grid: Grid, trajectory: Trajectory, cfg: ExecutionConfig) 
     contacts = p.getContactPoints
     arrivals = np.full(trajectory.path.nodes, np.nan)
     rows: list[tuple] = []
-    collisions = contact_steps = 0
+    collisions = contact_steps = skipped_ticks = 0
     first_contact: Contact | None = None
     in_contact = False
     k = 0
@@ -333,6 +354,13 @@ def _run(client: int, grid: Grid, trajectory: Trajectory, cfg: ExecutionConfig) 
             wall_limited = True
             break
         robot.set_wheel_speeds(cmd.left_radps, cmd.right_radps)
+        if gate and not proximity.is_near(pose[0], pose[1]):  # no obstacle within reach this tick
+            for _ in range(spt):
+                step(physicsClientId=client)
+            in_contact = False
+            skipped_ticks += 1
+            k += 1
+            continue
         for i in range(spt):
             step(physicsClientId=client)
             touching = None
@@ -385,4 +413,5 @@ def _run(client: int, grid: Grid, trajectory: Trajectory, cfg: ExecutionConfig) 
         shelf_boxes=len(world.shelf_boxes),
         wall_limited=wall_limited,
         wall_limit_s=float(wall_limit),
+        unqueried_steps=skipped_ticks * spt,
     )

@@ -127,6 +127,20 @@ class Robot:
         self._com_local = p.getDynamicsInfo(self.body, -1, physicsClientId=client)[3]
         self.set_wheel_speeds(0.0, 0.0)
 
+    def extent_m(self) -> float:
+        """How far any collision shape of the robot reaches from its base frame's vertical axis,
+        in the plane [m]: the farthest corner of the links' bounding boxes (which Bullet pads
+        by its collision margin), measured as loaded. A wheel spinning about its axle and the
+        whole robot turning about the vertical keep within this radius."""
+        x, y, _ = self.pose()
+        reach = 0.0
+        for link in range(-1, p.getNumJoints(self.body, physicsClientId=self.client)):
+            lo, hi = p.getAABB(self.body, link, physicsClientId=self.client)
+            for cx in (lo[0], hi[0]):
+                for cy in (lo[1], hi[1]):
+                    reach = max(reach, math.hypot(cx - x, cy - y))
+        return reach
+
     def set_wheel_speeds(self, left_radps: float, right_radps: float) -> None:
         """Velocity-motor targets for the two wheels (torque-limited)."""
         tau = self.spec.max_wheel_torque_nm

@@ -19,10 +19,17 @@ Every box of the map is in the mesh (no culling to a corridor around the path), 
 disturbed robot goes it meets the real geometry. A mesh holds at most `MAX_BOXES_PER_MESH` boxes
 (pybullet caps the vertices of one shape at 131,072); a larger map gets several mesh bodies.
 The bodies carry no visual shapes: the run is headless, and the recording draws the boxes.
+
+The physics step is not where a big map costs: on Nav2's warehouse (1,866 boxes) a step with the
+mesh costs within a few per cent of one with the floor alone; Bullet's solver (50 iterations of
+cone friction on the wheels' contacts) is three quarters of a step's instructions. What the map
+does add is a contact query per step; `ObstacleProximity` lets the control loop skip it while
+the robot is provably far from every box.
 """
 
 from __future__ import annotations
 
+import math
 import time
 import weakref
 from dataclasses import dataclass
@@ -157,6 +164,69 @@ def static_meshes(client: int, boxes: list[Box], per_mesh: int = MAX_BOXES_PER_M
         )
         bodies.append(p.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape, physicsClientId=client))
     return tuple(bodies)
+
+
+@dataclass(frozen=True)
+class ObstacleProximity:
+    """Which tiles of the map lie within `reach_m` of any shelf or wall (conservatively).
+
+    The map is cut into square tiles of `tile` cells; a tile is *near* when a blocked cell, or
+    the outside of the map (the border walls), lies within `reach_m` of any point of it, counted
+    in whole tiles: a tile is near when a blocked tile lies within ceil(reach / tile size) tiles
+    of it (Chebyshev), and Euclidean distance >= Chebyshev distance, so a point in a tile that
+    is not near is farther than `reach_m` from every obstacle. The control loop skips its
+    per-step contact query while the robot's base is in such a tile: no shape of the robot can
+    touch an obstacle there (`reach_m` = the robot's extent + its travel in one control tick +
+    the contact threshold), so the contacts found are the same as with a query every step.
+    """
+
+    near: np.ndarray  # (tile rows, tile cols) bool
+    tile_m: float  # a tile's side [m]
+    reach_m: float
+
+    def is_near(self, x_m: float, y_m: float) -> bool:
+        """Could an obstacle lie within `reach_m` of (x, y) in the grid frame [m]?"""
+        i = math.floor(x_m / self.tile_m)
+        j = math.floor(y_m / self.tile_m)
+        rows, cols = self.near.shape
+        if not (0 <= i < cols and 0 <= j < rows):
+            return True  # off the map: beside or beyond a wall
+        return bool(self.near[j, i])
+
+
+def obstacle_proximity(grid: Grid, reach_m: float, tile_m: float = 0.5) -> ObstacleProximity:
+    """The `ObstacleProximity` of `grid` for a robot reaching `reach_m` from its base frame."""
+    if not (math.isfinite(reach_m) and reach_m >= 0.0):
+        raise ValueError(f"reach_m must be a finite number >= 0, got {reach_m!r}")
+    s = grid.cell_size_m
+    tile = max(1, int(tile_m / s))
+    rows = -(-grid.height // tile)
+    cols = -(-grid.width // tile)
+    padded = np.ones((rows * tile, cols * tile), dtype=bool)  # past the map's edge: walls
+    padded[: grid.height, : grid.width] = grid.blocked
+    blocked_tiles = padded.reshape(rows, tile, cols, tile).any(axis=(1, 3))
+    k = math.ceil(reach_m / (tile * s))
+    ring = np.ones((rows + 2 * (k + 1), cols + 2 * (k + 1)), dtype=bool)  # the walls around
+    ring[k + 1 : k + 1 + rows, k + 1 : k + 1 + cols] = blocked_tiles
+    # A point within reach of the tile lies at most k tiles away; one tile more covers a box
+    # whose closed edge lies on a tile edge, and rounding.
+    near = _dilate(ring, k + 1)[k + 1 : k + 1 + rows, k + 1 : k + 1 + cols]
+    return ObstacleProximity(near, tile * s, reach_m)
+
+
+def _dilate(a: np.ndarray, k: int) -> np.ndarray:
+    """Chebyshev (square) dilation of a bool image by k (separable: rows, then columns)."""
+    out = a.copy()
+    for axis in (0, 1):
+        for _ in range(k):
+            prev = out.copy()
+            if axis == 0:
+                out[1:, :] |= prev[:-1, :]
+                out[:-1, :] |= prev[1:, :]
+            else:
+                out[:, 1:] |= prev[:, :-1]
+                out[:, :-1] |= prev[:, 1:]
+    return out
 
 
 @dataclass(frozen=True)

@@ -127,3 +127,23 @@ def test_release_free_heap_gives_freed_pages_back():
     released = held - rss_mb()
     libc.free(pin)
     assert released > 32, f"only {released:.1f} MB given back"
+
+
+def test_skipped_contact_queries_find_the_same_contacts():
+    # a fine open hall (0.05 m cells) with one shelf block: the robot crosses open floor, where
+    # the loop skips its contact queries, then drives into the block's face at x = 3 m
+    blocked = np.zeros((100, 100), bool)
+    blocked[40:60, 60:80] = True
+    grid = Grid(blocked, cell_size_m=0.05)
+    loop = [[0.5, 2.5], [2.5, 2.5], [2.5, 0.5], [1.0, 0.5], [1.0, 2.5], [4.5, 2.5]]
+    tr = parameterise(Path(np.array(loop)))
+    gated = execute(grid, tr, ExecutionConfig(time_limit_s=25.0))
+    full = execute(grid, tr, ExecutionConfig(time_limit_s=25.0, skip_far_contact_queries=False))
+    assert gated.status == "collision" and gated.collisions >= 1
+    assert 0 < gated.unqueried_steps < gated.physics_steps and full.unqueried_steps == 0
+    assert (gated.collisions, gated.contact_steps, gated.first_contact) == (
+        full.collisions, full.contact_steps, full.first_contact
+    )
+    assert gated.simulated_s == full.simulated_s
+    for name, values in full.samples.items():
+        assert np.array_equal(gated.samples[name], values, equal_nan=True), name

@@ -2,7 +2,15 @@ import numpy as np
 import pytest
 
 from sim.bullet import p
-from sim.world import box_mesh, build_world, merge_rectangles, shelf_boxes, static_meshes, wall_boxes
+from sim.world import (
+    box_mesh,
+    build_world,
+    merge_rectangles,
+    obstacle_proximity,
+    shelf_boxes,
+    static_meshes,
+    wall_boxes,
+)
 from worlds.grid import Grid
 
 
@@ -139,3 +147,43 @@ def test_grid_rectangles_are_merged_once_per_grid():
     assert grid_rectangles(grid) == merge_rectangles(grid.blocked)
     other = Grid(~grid.blocked)
     assert grid_rectangles(other) == merge_rectangles(other.blocked)
+
+
+def _distance_to_obstacles(grid: Grid, x: float, y: float) -> float:
+    """Brute force: the distance from (x, y) to the nearest blocked cell's square or the
+    outside of the map (where the walls are)."""
+    s = grid.cell_size_m
+    w, h = grid.size_m
+    best = min(x, y, w - x, h - y)
+    rows, cols = np.nonzero(grid.blocked)
+    if len(rows):
+        dx = np.maximum(np.maximum(cols * s - x, x - (cols + 1) * s), 0.0)
+        dy = np.maximum(np.maximum(rows * s - y, y - (rows + 1) * s), 0.0)
+        best = min(best, float(np.hypot(dx, dy).min()))
+    return best
+
+
+@pytest.mark.parametrize(
+    "shape, cell, density, reach",
+    [((60, 85), 0.03, 0.002, 0.38), ((37, 23), 0.1, 0.01, 0.2), ((9, 14), 1.0, 0.05, 0.38),
+     ((50, 50), 0.05, 0.0, 0.0), ((1, 1), 0.03, 0.0, 0.38), ((41, 33), 0.07, 0.003, 1.3),
+     ((200, 160), 0.05, 0.001, 0.38)],
+)
+def test_obstacle_proximity_never_calls_a_point_within_reach_far(shape, cell, density, reach):
+    rng = np.random.default_rng(len(shape) * 1000 + shape[0])
+    grid = Grid(rng.random(shape) < density, cell_size_m=cell)
+    prox = obstacle_proximity(grid, reach)
+    w, h = grid.size_m
+    far = 0
+    for x, y in rng.uniform((-0.2, -0.2), (w + 0.2, h + 0.2), size=(3000, 2)):
+        if not prox.is_near(x, y):
+            far += 1
+            assert 0 <= x < w and 0 <= y < h
+            assert _distance_to_obstacles(grid, x, y) > reach
+    if shape[0] * cell > 3 * (reach + 2 * prox.tile_m) and density < 0.005:
+        assert far > 0  # an open map of a few metres has tiles out of reach
+
+
+def test_obstacle_proximity_refuses_a_bad_reach():
+    with pytest.raises(ValueError, match="reach_m"):
+        obstacle_proximity(Grid(np.zeros((3, 3), bool)), float("nan"))
