@@ -14,6 +14,9 @@ time (`cpu`, which other processes on a busy machine disturb much less).
 - run: `execute` of the planned path on the extruded map (control loop, tracker, contact
   checks), and the same plus `write_recording` of the rerun file.
 - `ratio_run_to_driving_limit` = run / limit: the target is >= 0.55 on every map.
+- `loop_cpu_us_per_step`: CPU of the stepping loop per physics step on the map and on an empty
+  map of its size (floor and walls only), the same trajectory: what the shelves cost a step;
+  `unqueried_steps`: steps whose contact query was skipped (no obstacle within reach).
 
 Maps:
 - `map1`: the paper's map 1 (20 x 20, 88 blocked cells), APSO seed 0, start (1,1) -> goal (20,20).
@@ -226,6 +229,11 @@ def bench_case(case: Case, trajectory: Trajectory, config: ExecutionConfig, repe
         for clock in ("wall", "cpu")
     }
     rec_wall, build = [], []
+    # CPU per physics step of the stepping loop, on the map and on an empty map of its size (the
+    # floor and the four walls): what the map's shelves cost a step.
+    empty = Grid(np.zeros_like(case.grid.blocked), cell_size_m=case.grid.cell_size_m)
+    step_cpu_us: dict[str, list[float]] = {"map": [], "empty_map": []}
+    unqueried = 0
     with tempfile.TemporaryDirectory() as tmp:
         rrd = Path(tmp) / "bench.rrd"
         execute(case.grid, trajectory, config)  # warm caches once
@@ -238,6 +246,10 @@ def bench_case(case: Case, trajectory: Trajectory, config: ExecutionConfig, repe
             samples["wall"]["run"].append(ex.simulated_s / ex.wall_time_s)
             samples["cpu"]["run"].append(ex.simulated_s / ex.cpu_time_s)
             build.append(ex.build_time_s)
+            step_cpu_us["map"].append(1e6 * ex.cpu_time_s / ex.physics_steps)
+            unqueried = ex.unqueried_steps
+            bare = execute(empty, trajectory, config)
+            step_cpu_us["empty_map"].append(1e6 * bare.cpu_time_s / bare.physics_steps)
             ex = execute(case.grid, trajectory, config)
             t0, c0 = time.perf_counter(), time.process_time()
             write_recording(rrd, case.grid, trajectory, ex)
@@ -267,7 +279,11 @@ def bench_case(case: Case, trajectory: Trajectory, config: ExecutionConfig, repe
         "height": case.grid.height,
         "blocked_cells": case.grid.blocked_cells,
         "shelf_boxes": ex.shelf_boxes,
-        "body_count": ex.body_count,
+        "body_count": ex.body_count,  # floor, obstacle mesh bodies, robot
+        "mesh_triangles": 10 * (ex.shelf_boxes + 4),  # five faces of every shelf and wall box
+        "loop_cpu_us_per_step": {k: med(v) for k, v in step_cpu_us.items()},
+        "loop_cpu_map_over_empty_map": med(step_cpu_us["map"]) / med(step_cpu_us["empty_map"]),
+        "unqueried_steps": unqueried,  # contact queries skipped: no obstacle within reach
         "algorithm": case.algorithm,
         "start": list(case.start),
         "goal": list(case.goal),
