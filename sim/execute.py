@@ -34,7 +34,7 @@ from controller.tracking import Tolerances, Tracker, TrackingGains
 from sim.bullet import p
 from sim.eta import eta_series
 from sim.robot import Robot, RobotSpec
-from sim.world import World, build_world, obstacle_proximity
+from sim.world import World, build_world, obstacle_proximity, occupied_tiles, tile_cells
 from worlds.grid import Grid
 
 SAMPLE_FIELDS = (
@@ -240,6 +240,7 @@ class Execution:
 def execute(grid: Grid, trajectory: Trajectory, config: ExecutionConfig | None = None) -> Execution:
     """Drive `trajectory` on `grid` in a new headless PyBullet client; failed runs return too."""
     config = config or ExecutionConfig()
+    occupied_tiles(grid, tile_cells(grid))  # its map-sized temporary before the client's memory
     client = p.connect(p.DIRECT)
     try:
         return _run(client, grid, trajectory, config)

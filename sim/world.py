@@ -185,7 +185,10 @@ class ObstacleProximity:
     reach_m: float
 
     def is_near(self, x_m: float, y_m: float) -> bool:
-        """Could an obstacle lie within `reach_m` of (x, y) in the grid frame [m]?"""
+        """Could an obstacle lie within `reach_m` of (x, y) in the grid frame [m]? (Yes for a
+        pose that is not finite: a robot thrown off by the physics is queried as before.)"""
+        if not (math.isfinite(x_m) and math.isfinite(y_m)):
+            return True
         i = math.floor(x_m / self.tile_m)
         j = math.floor(y_m / self.tile_m)
         rows, cols = self.near.shape
@@ -194,17 +197,22 @@ class ObstacleProximity:
         return bool(self.near[j, i])
 
 
-def obstacle_proximity(grid: Grid, reach_m: float, tile_m: float = 0.5) -> ObstacleProximity:
+TILE_M = 0.5  # side of an `ObstacleProximity` tile [m] (at least one cell)
+
+
+def tile_cells(grid: Grid, tile_m: float = TILE_M) -> int:
+    """Cells per side of a tile of about `tile_m` on `grid`."""
+    return max(1, int(tile_m / grid.cell_size_m))
+
+
+def obstacle_proximity(grid: Grid, reach_m: float, tile_m: float = TILE_M) -> ObstacleProximity:
     """The `ObstacleProximity` of `grid` for a robot reaching `reach_m` from its base frame."""
     if not (math.isfinite(reach_m) and reach_m >= 0.0):
         raise ValueError(f"reach_m must be a finite number >= 0, got {reach_m!r}")
     s = grid.cell_size_m
-    tile = max(1, int(tile_m / s))
-    rows = -(-grid.height // tile)
-    cols = -(-grid.width // tile)
-    padded = np.ones((rows * tile, cols * tile), dtype=bool)  # past the map's edge: walls
-    padded[: grid.height, : grid.width] = grid.blocked
-    blocked_tiles = padded.reshape(rows, tile, cols, tile).any(axis=(1, 3))
+    tile = tile_cells(grid, tile_m)
+    blocked_tiles = occupied_tiles(grid, tile)
+    rows, cols = blocked_tiles.shape
     k = math.ceil(reach_m / (tile * s))
     ring = np.ones((rows + 2 * (k + 1), cols + 2 * (k + 1)), dtype=bool)  # the walls around
     ring[k + 1 : k + 1 + rows, k + 1 : k + 1 + cols] = blocked_tiles
@@ -212,6 +220,26 @@ def obstacle_proximity(grid: Grid, reach_m: float, tile_m: float = 0.5) -> Obsta
     # whose closed edge lies on a tile edge, and rounding.
     near = _dilate(ring, k + 1)[k + 1 : k + 1 + rows, k + 1 : k + 1 + cols]
     return ObstacleProximity(near, tile * s, reach_m)
+
+
+_TILES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def occupied_tiles(grid: Grid, tile: int) -> np.ndarray:
+    """(tile rows, tile cols) bool: which tiles of `tile` x `tile` cells hold a blocked cell or
+    reach past the map's edge (where the walls are). Kept per grid (its `blocked` is read-only):
+    `execute` asks for it before the physics client exists, so the map-sized temporary it needs
+    does not add to the run's peak memory."""
+    cached = _TILES.get(grid)
+    if cached is not None and cached[0] == tile:
+        return cached[1]
+    rows = -(-grid.height // tile)
+    cols = -(-grid.width // tile)
+    padded = np.ones((rows * tile, cols * tile), dtype=bool)  # past the map's edge: walls
+    padded[: grid.height, : grid.width] = grid.blocked
+    tiles = padded.reshape(rows, tile, cols, tile).any(axis=(1, 3))
+    _TILES[grid] = (tile, tiles)
+    return tiles
 
 
 def _dilate(a: np.ndarray, k: int) -> np.ndarray:

@@ -184,6 +184,13 @@ def test_obstacle_proximity_never_calls_a_point_within_reach_far(shape, cell, de
         assert far > 0  # an open map of a few metres has tiles out of reach
 
 
+def test_obstacle_proximity_calls_an_odd_pose_near():
+    prox = obstacle_proximity(Grid(np.zeros((200, 200), bool), cell_size_m=0.05), 0.3)
+    assert not prox.is_near(5.0, 5.0)
+    for x, y in ((float("nan"), 5.0), (5.0, float("inf")), (-1e300, 5.0), (10.0, 5.0)):
+        assert prox.is_near(x, y)
+
+
 def test_obstacle_proximity_refuses_a_bad_reach():
     with pytest.raises(ValueError, match="reach_m"):
         obstacle_proximity(Grid(np.zeros((3, 3), bool)), float("nan"))
