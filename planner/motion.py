@@ -32,10 +32,10 @@ import math
 from dataclasses import dataclass, fields, replace
 from typing import Literal
 
-import numba
 import numpy as np
 
 from planner.defaults import OBJECTIVES
+from planner.geometry.jit import njit
 
 Objective = Literal["eq33", "executed"]
 
@@ -47,7 +47,7 @@ def check_objective(objective: str) -> str:
     return objective
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def rest_to_rest_duration_s(distance: float, v_max: float, a_max: float, j_max: float) -> float:
     """Duration of the time-optimal rest-to-rest move over |distance| (what ruckig computes).
 
@@ -88,7 +88,7 @@ def rest_to_rest_duration_s(distance: float, v_max: float, a_max: float, j_max: 
 NEGLIGIBLE_TURN_RAD = 1e-9  # a heading change at most this small is no turn [rad]
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def turn_duration_s(angle: float, w_max: float, alpha_max: float, jerk_max: float) -> float:
     """Duration of the in-place turn through |angle|: the rest-to-rest move, or 0 when the turn is
     negligible (|angle| <= `NEGLIGIBLE_TURN_RAD`).
@@ -103,7 +103,7 @@ def turn_duration_s(angle: float, w_max: float, alpha_max: float, jerk_max: floa
     return rest_to_rest_duration_s(angle, w_max, alpha_max, jerk_max)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def path_time_compiled(seg_lengths, turns, limits, executed: bool) -> float:
     """Eq. 33's motion time, or the executed time, of a polyline given its segment lengths and
     interior turning angles; `limits` is `RobotLimits.as_array()`. For compiled callers."""

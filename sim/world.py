@@ -27,9 +27,9 @@ import time
 import weakref
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
+from planner.geometry.jit import njit
 from sim.bullet import p
 from worlds.grid import Grid
 
@@ -62,7 +62,7 @@ def merge_rectangles(blocked: np.ndarray) -> list[tuple[int, int, int, int]]:
     return [(int(c), int(r), int(w), int(h)) for c, r, w, h in rects]
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _merge(blocked):
     rows, cols = blocked.shape
     covered = np.zeros((rows, cols), dtype=np.bool_)

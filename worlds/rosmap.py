@@ -27,12 +27,12 @@ edge cell beyond the image (top and right edges) counts as blocked.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from worlds.errors import MapFormatError
 from worlds.grid import Grid
@@ -46,16 +46,22 @@ _SNAP = 1e-9  # tolerance, in pixels, when a cell edge falls on a pixel edge
 # --------------------------------------------------------------------------- yaml
 
 
-class _Loader(yaml.SafeLoader):
+@functools.cache
+def _loader() -> type:
     """YAML 1.1's safe loader, plus numbers in scientific notation without a dot ("5e-2"): YAML
-    1.1 reads those as strings, map_server's yaml-cpp as the numbers they are."""
+    1.1 reads those as strings, map_server's yaml-cpp as the numbers they are. Built on first use:
+    importing yaml costs start-up time a command that reads no ROS map should not pay."""
+    import yaml
 
+    class _Loader(yaml.SafeLoader):
+        pass
 
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$"),
-    list("-+0123456789."),
-)
+    _Loader.add_implicit_resolver(
+        "tag:yaml.org,2002:float",
+        re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$"),
+        list("-+0123456789."),
+    )
+    return _Loader
 
 
 def _yaml_line(text: str, key: str) -> int:
@@ -93,8 +99,10 @@ def read_map_yaml(yaml_path: str | Path) -> dict:
         raise MapFormatError(
             f"{path}: not a text file (byte 0x{exc.object[exc.start]:02x} at offset {exc.start} is not UTF-8)"
         ) from None
+    import yaml
+
     try:
-        meta = yaml.load(text, Loader=_Loader)  # a SafeLoader: no arbitrary objects
+        meta = yaml.load(text, Loader=_loader())  # a SafeLoader: no arbitrary objects
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f":{mark.line + 1}" if mark is not None else ""

@@ -9,11 +9,12 @@ ones on or after a cycle; which they are does not depend on the order Kahn visit
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
+from planner.geometry.jit import njit
 
-@numba.njit(cache=True)
+
+@njit(cache=True)
 def unordered_events(base, ptr, dst):
     """A mask of the events Kahn's algorithm leaves with a nonzero in-degree (none: acyclic)."""
     total = base[-1]

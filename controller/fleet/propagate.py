@@ -19,17 +19,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from controller.fleet.adg import ActionGraph
+from planner.geometry.jit import njit
 
 RELEASE, LEAVE, END, DECIDE, CHECK = -1, 0, 1, 2, 3
 PAUSE, ROTATE, DRIVE = 0, 1, 2
 
 
 # -- the S-curve (scurve.py), on tuples ------------------------------------------------------
-@numba.njit(cache=True)
+@njit(cache=True)
 def sc_make(distance, v_max, a_max, j_max):
     """(d, tj, ta, tv, a_peak, v_peak) of `scurve.scurve`."""
     d = abs(distance)
@@ -58,12 +58,12 @@ def sc_make(distance, v_max, a_max, j_max):
     return (d, tj, 0.0, 0.0, j_max * tj, j_max * tj * tj)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def sc_duration(c):
     return 4.0 * c[1] + 2.0 * c[2] + c[3]
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _accel_position(t, tj, ta, a):
     j = a / tj if tj > 0.0 else math.inf
     if t <= tj:
@@ -79,7 +79,7 @@ def _accel_position(t, tj, ta, a):
     return x2 + v2 * u + 0.5 * a * u * u - (j * u**3.0 / 6.0 if tj > 0.0 else 0.0)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _accel_time(y, tj, ta, a):
     if tj > 0.0:
         j = a / tj
@@ -113,7 +113,7 @@ def _accel_time(y, tj, ta, a):
     return tj + ta + w
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def sc_time_at(c, x):
     """`SCurve.time_at`."""
     if x <= 0.0:
@@ -130,7 +130,7 @@ def sc_time_at(c, x):
     return sc_duration(c) - _accel_time(c[0] - x, tj, ta, a)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def sc_deviation(short, full):
     """`scurve.deviation_s`."""
     if short[0] >= full[0]:
@@ -144,7 +144,7 @@ def sc_deviation(short, full):
 
 
 # -- the heap of (t, kind, seq, robot, cell) ---------------------------------------------------
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _less(ht, hk, hs, a, b):
     if ht[a] != ht[b]:
         return ht[a] < ht[b]
@@ -153,7 +153,7 @@ def _less(ht, hk, hs, a, b):
     return hs[a] < hs[b]
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _swap(ht, hk, hs, hr, hm, a, b):
     ht[a], ht[b] = ht[b], ht[a]
     hk[a], hk[b] = hk[b], hk[a]
@@ -162,7 +162,7 @@ def _swap(ht, hk, hs, hr, hm, a, b):
     hm[a], hm[b] = hm[b], hm[a]
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _push(ht, hk, hs, hr, hm, size, t, kind, seq, r, m):
     k = size
     ht[k], hk[k], hs[k], hr[k], hm[k] = t, kind, seq, r, m
@@ -176,7 +176,7 @@ def _push(ht, hk, hs, hr, hm, size, t, kind, seq, r, m):
     return size + 1
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _pop(ht, hk, hs, hr, hm, size):
     """Move the least entry to index size - 1 (read it there); the new size."""
     last = size - 1
@@ -197,7 +197,7 @@ def _pop(ht, hk, hs, hr, hm, size):
 
 
 # -- the propagation ---------------------------------------------------------------------------
-@numba.njit(cache=True)
+@njit(cache=True)
 def _plan_drive(r, now, geo, tick, lim, cell_off, run_a, run_b, act_run, act_off, st_index,
                 st_start, st_x0, st_target, left, remaining, enter, it_t, it_k, it_m, it_n, it_pos):
     ci = act_off[r] + st_index[r]
@@ -253,7 +253,7 @@ def _plan_drive(r, now, geo, tick, lim, cell_off, run_a, run_b, act_run, act_off
     it_pos[r] = 0
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def propagate(now0, geo, tick, lim, cell_off, run_off, run_a, run_b, run_turn, act_off, act_kind,
               act_run, dep_ptr, dep_q, dep_i, dnt_ptr, dnt_r, dnt_j, st_index, st_start, st_x0,
               st_target, st_hold, left, st_done, max_items):
@@ -432,7 +432,7 @@ def propagate(now0, geo, tick, lim, cell_off, run_off, run_a, run_b, run_turn, a
     return arrival, enter, leave, holds, hold_s, waiting_on, events
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _plan_action(r, now, geo, tick, lim, cell_off, run_a, run_b, run_turn, act_off, act_kind,
                  act_run, st_index, st_start, st_x0, st_target, left, remaining, enter,
                  it_t, it_k, it_m, it_n, it_pos):
@@ -453,7 +453,7 @@ def _plan_action(r, now, geo, tick, lim, cell_off, run_a, run_b, run_turn, act_o
     it_pos[r] = 0
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _resume(r, t, size, seq, ht, hk, hs, hr, hm, geo, tick, lim, cell_off, run_a, run_b, act_run,
             act_off, st_index, st_start, st_x0, st_target, st_hold, left, remaining, enter,
             it_t, it_k, it_m, it_n, it_pos, waiting_on, hold_s):

@@ -27,13 +27,13 @@ from __future__ import annotations
 import math
 import weakref
 
-import numba
 import numpy as np
 
 from planner.geometry.collision import Collision, segment_valid_compiled
+from planner.geometry.jit import njit
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def summed_area(blocked):
     """(H + 1, W + 1) int64: sat[r, q] = blocked cells in rows < r and columns < q."""
     h, w = blocked.shape
@@ -46,7 +46,7 @@ def summed_area(blocked):
     return sat
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def blocked_in(sat, r0, r1, q0, q1):
     """Blocked cells in rows r0..r1 and columns q0..q1 (inclusive, clipped to the grid)."""
     h, w = sat.shape[0] - 1, sat.shape[1] - 1
@@ -56,7 +56,7 @@ def blocked_in(sat, r0, r1, q0, q1):
     return sat[r1 + 1, q1 + 1] - sat[r0, q1 + 1] - sat[r1 + 1, q0] + sat[r0, q0]
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _window_counts(blocked, k):
     """Blocked cells in the (2k + 1)^2 window around each cell (clipped at the grid)."""
     h, w = blocked.shape
@@ -99,7 +99,7 @@ def tables(collision: Collision) -> tuple[np.ndarray, np.ndarray]:
     return got
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def segment_clear(clear, s, c, tol, x0, y0, x1, y1):
     """True only when the segment is certainly valid: finite, endpoints inside the map shrunk
     by c (the kernel's border test), and every cell it crosses clear. False says nothing."""
@@ -138,7 +138,7 @@ def segment_clear(clear, s, c, tol, x0, y0, x1, y1):
     return True
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def point_deep(deep, s, x, y):
     """True only when the point is certainly invalid (it lies in a deep cell)."""
     height, width = deep.shape
@@ -149,7 +149,7 @@ def point_deep(deep, s, x, y):
     return 0 <= q < width and 0 <= r < height and deep[r, q]
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def segment_deep(deep, s, x0, y0, x1, y1):
     """True only when the segment is certainly invalid: a point sampled on it (at most a cell
     apart, ends included) lies in a deep cell. False says nothing."""
@@ -167,7 +167,7 @@ def segment_deep(deep, s, x0, y0, x1, y1):
     return False
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def segment_valid_quick(blocked, clear, deep, s, c, tol, x0, y0, x1, y1):
     """The exact kernel's answer: True when `segment_clear` certifies the segment, False when
     `segment_deep` does, else the kernel's."""

@@ -30,15 +30,15 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from planner.geometry.jit import njit
 from worlds.grid import Grid
 
 TOUCH_TOL_M = 1e-9  # touching a grown obstacle is allowed up to this penetration [m]
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _clip_axis(p0, dp, lo, hi, t0, t1):
     """Liang-Barsky on one axis: narrow [t0, t1] to where p0 + t dp lies in (lo, hi)."""
     if dp == 0.0:
@@ -52,7 +52,7 @@ def _clip_axis(p0, dp, lo, hi, t0, t1):
     return max(t0, ta), min(t1, tb)
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _hits_open_box(x0, y0, dx, dy, xlo, xhi, ylo, yhi):
     """True when segment (x0, y0) + t (dx, dy), t in [0, 1], meets the open box's interior."""
     t0, t1 = _clip_axis(x0, dx, xlo, xhi, 0.0, 1.0)
@@ -60,7 +60,7 @@ def _hits_open_box(x0, y0, dx, dy, xlo, xhi, ylo, yhi):
     return t0 < t1
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _closed_off(blocked, row, col):
     """Blocked, counting every cell outside the grid as blocked."""
     h, w = blocked.shape
@@ -69,7 +69,7 @@ def _closed_off(blocked, row, col):
     return blocked[row, col]
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _seam_hit(blocked, s, tol, x0, y0, dx, dy, row, col):
     """At clearance 0 only: does the segment run along a seam of the blocked cell [row, col]?
 
@@ -108,7 +108,7 @@ def _seam_hit(blocked, s, tol, x0, y0, dx, dy, row, col):
     return False
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _hits_blocked(blocked, s, c, tol, x0, y0, x1, y1, seam_pass):
     """Does the segment enter a grown blocked cell (or, with `seam_pass`, a seam box of one)?
 
@@ -150,7 +150,7 @@ def _hits_blocked(blocked, s, c, tol, x0, y0, x1, y1, seam_pass):
     return False
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _segment_valid(blocked, s, c, tol, x0, y0, x1, y1):
     height, width = blocked.shape
     # Border: the map shrunk by c is convex, so both endpoints inside means the whole segment is.
@@ -172,7 +172,7 @@ def _segment_valid(blocked, s, c, tol, x0, y0, x1, y1):
     return True
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _segments_valid(blocked, s, c, tol, a, b):
     n = a.shape[0]
     out = np.empty(n, dtype=np.bool_)
@@ -181,7 +181,7 @@ def _segments_valid(blocked, s, c, tol, a, b):
     return out
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _polylines_valid(blocked, s, c, tol, pts):
     """pts: (m, n, 2) polylines; True where every segment of polyline k is valid."""
     m, n = pts.shape[0], pts.shape[1]
@@ -204,13 +204,13 @@ segment_valid_compiled = _segment_valid
 _SAT_CHUNK = 16  # rows of a column range counted at once in `_hits_blocked_sat`
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _column_count(sat, col, row_lo, row_hi):
     """Blocked cells of column `col`, rows row_lo..row_hi, from a summed-area table."""
     return sat[row_hi + 1, col + 1] - sat[row_lo, col + 1] - sat[row_hi + 1, col] + sat[row_lo, col]
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _hits_blocked_sat(blocked, sat, s, c, tol, x0, y0, x1, y1):
     """`_hits_blocked` (the grown cells, not the seams) testing the same blocked cells with the
     same arithmetic, but skipping, by the summed-area table `sat` of `blocked`
@@ -254,7 +254,7 @@ def _hits_blocked_sat(blocked, sat, s, c, tol, x0, y0, x1, y1):
     return False
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def segment_valid_sat(blocked, sat, s, c, tol, x0, y0, x1, y1):
     """`segment_valid_compiled`, the same answer, faster near few obstacles given the
     summed-area table `sat` of `blocked` ((H + 1, W + 1); `_hits_blocked_sat`). At c <= tol

@@ -15,18 +15,19 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from planner.geometry.jit import njit
 
-@numba.njit(cache=True)
+
+@njit(cache=True)
 def _grown(a, cap):
     out = np.empty(cap, dtype=a.dtype)
     out[: a.shape[0]] = a
     return out
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def cell_field(blocked, goal_row, goal_col):
     """(H * W,) grid distance [cells] from cell (goal_row, goal_col) to every cell; inf where
     no 8-connected free path leads (row-major, blocked[row, col])."""
@@ -87,7 +88,7 @@ def cell_field(blocked, goal_row, goal_col):
     return dist
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def point_distances(field, blocked, s, pts):
     """Grid distance to the goal [m] of each point: through the best free cell within one cell."""
     h, w = blocked.shape

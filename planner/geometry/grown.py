@@ -35,10 +35,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from planner.geometry.collision import Collision, segment_valid_compiled
+from planner.geometry.jit import njit
 
 _TRUE, _AMB, _FALSE = 1, 0, -1
 
@@ -126,7 +126,7 @@ def padded_distance(blocked: np.ndarray, pad: int) -> tuple[np.ndarray, np.ndarr
     return bpad, _chessboard(bpad)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _chessboard(blocked):
     """Two-pass chamfer transform with unit weights over the 8 neighbours: exactly the
     Chebyshev distance to the nearest True cell (scipy's `distance_transform_cdt(~blocked,
@@ -174,7 +174,7 @@ def summed_area(blocked: np.ndarray, dtype=np.int32) -> np.ndarray:
     return sat
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _fill_summed_area(blocked, sat):
     h, w = blocked.shape
     for r in range(h):
@@ -192,7 +192,7 @@ def _pack(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     return flat.reshape(-1, 2), at
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _fill_moves(
     bpad, dist, pad, moves, check, core, ring, hit, hit_at, amb, amb_at, kblocked, s, c, tol, far
 ):

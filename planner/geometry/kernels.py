@@ -1,10 +1,10 @@
-"""Saying so when the compiled (numba) kernels are being compiled, not loaded from the cache.
+"""Saying so when the compiled kernels are being compiled, not loaded.
 
-numba caches a compiled kernel next to its module (or in its user-wide cache directory when
-that is read-only); a fresh install has none, and the first command then spends ~15 s
-compiling. numba signals every real compilation (never a cache load) as a "numba:compile"
-event; `announce_compilation` listens for the first one and calls `announce` once, so the CLI
-can say why it is slow instead of hanging silently.
+A fresh install has neither the ahead-of-time kernel module (`planner.geometry.aot`) nor numba's
+cache, and its first command then spends ~15 s or more compiling. `announce_compilation` calls
+`announce` once, when the ahead-of-time build starts or numba starts compiling a kernel (numba's
+"numba:compile" event, never a cache load), so the CLI can say why it is slow instead of hanging
+silently. It imports nothing itself: a command that needs no compiling never loads numba.
 """
 
 from __future__ import annotations
@@ -15,19 +15,11 @@ from contextlib import contextmanager
 
 @contextmanager
 def announce_compilation(announce: Callable[[], None]) -> Iterator[None]:
-    """Within the context, call `announce()` once, when numba starts compiling a kernel."""
-    from numba.core import event
+    """Within the context, call `announce()` once, when a kernel starts compiling."""
+    from planner.geometry.jit import on_first_compile
 
-    class FirstCompile(event.Listener):
-        done = False
-
-        def on_start(self, ev: event.Event) -> None:
-            if not self.done:
-                self.done = True
-                announce()
-
-        def on_end(self, ev: event.Event) -> None:
-            pass
-
-    with event.install_listener("numba:compile", FirstCompile()):
+    undo = on_first_compile(announce)
+    try:
         yield
+    finally:
+        undo()

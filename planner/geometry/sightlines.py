@@ -26,8 +26,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from planner.geometry.jit import njit
 
 DELTA_M = 1e-7  # occluders are shrunk by this much [m]; >> the kernel's 1e-9 m tolerance
 _EPS = 1e-12  # slack on slope comparisons of kept points
@@ -35,7 +36,7 @@ _LINE_EPS = 1e-9  # a point this close to a grid line (in cells) is registered o
 STACK = 4096  # open slope intervals a sweep holds at once before it starts merging them
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def register_points(blocked, s, pts):
     """CSR (ptr, idx) from cells (row * W + column) to the points in each free closed cell.
 
@@ -76,7 +77,7 @@ def register_points(blocked, s, pts):
     return count, idx
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _local(pts, t, swap, ps, qs, p0, q0):
     """Point t in the octant's frame: (distance along the sweep axis, across it)."""
     if swap:
@@ -84,7 +85,7 @@ def _local(pts, t, swap, ps, qs, p0, q0):
     return ps * (pts[t, 0] - p0), qs * (pts[t, 1] - q0)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _runs(lines, w, swap, step, reg_ptr):
     """run[k, j]: how many sweep columns from k on (in direction `step`) keep lines[., j] as at
     k and hold no registered point; 0 where cell (k, j) holds a point.
@@ -110,7 +111,7 @@ def _runs(lines, w, swap, step, reg_ptr):
     return run
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _rows(a, b, pl, ph, qs, q0, c, inv_s, n_q):
     """Cross rows a slope interval [a, b] meets between depths pl and ph, grown by c."""
     if qs > 0:
@@ -122,7 +123,7 @@ def _rows(a, b, pl, ph, qs, q0, c, inv_s, n_q):
     return jlo, jhi
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _push(stack, top, k, a, b, step):
     """Push an open interval [a, b] to sweep from column k; when full, widen the top entry to
     cover it too (from the earlier column), which only adds points."""
@@ -138,7 +139,7 @@ def _push(stack, top, k, a, b, step):
     return top
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _octant(lines, run, w, swap, ps, qs, p0, q0, s, c, pts, reg_ptr, reg_idx, v, stamp, mark, out, nout,
             stack, max_depth):
     """Sweep one octant, no deeper than `max_depth` along it; `lines[k, j]` is blocked at sweep
@@ -231,7 +232,7 @@ def _octant(lines, run, w, swap, ps, qs, p0, q0, s, c, pts, reg_ptr, reg_idx, v,
     return nout
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def might_see(blocked, blocked_t, runs, s, c, pts, reg_ptr, reg_idx, v, stamp, mark, out, stack, gx, gy,
               reach):
     """Write to `out` the indices of every point that pts[v] might see; returns their count.
@@ -263,7 +264,7 @@ def might_see(blocked, blocked_t, runs, s, c, pts, reg_ptr, reg_idx, v, stamp, m
     return nout
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def run_tables(blocked, blocked_t, reg_ptr):
     """The four `_runs` tables `might_see` takes."""
     w = blocked.shape[1]

@@ -12,16 +12,16 @@ from __future__ import annotations
 
 import time
 
-import numba
 import numpy as np
 
+from planner.geometry.jit import njit
 from planner.mapf.graph import StateGraph
 
 UNREACHABLE = np.int32(2**30)
 CHUNK = 32  # agents per compiled call, between deadline checks
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _reverse_csr(succ: np.ndarray, cost: np.ndarray):
     """Predecessor lists of every state as CSR (start, pred, pred_cost); waits left out."""
     s_count, k_count = succ.shape
@@ -46,7 +46,7 @@ def _reverse_csr(succ: np.ndarray, cost: np.ndarray):
     return deg, pred, pcost
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _bfs(start: np.ndarray, pred: np.ndarray, sources: np.ndarray, out: np.ndarray) -> None:
     out[:] = UNREACHABLE
     queue = np.empty(out.shape[0], dtype=np.int32)
@@ -67,7 +67,7 @@ def _bfs(start: np.ndarray, pred: np.ndarray, sources: np.ndarray, out: np.ndarr
                 tail += 1
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _dijkstra(start: np.ndarray, pred: np.ndarray, pcost: np.ndarray, sources: np.ndarray,
               out: np.ndarray) -> None:
     out[:] = UNREACHABLE
@@ -114,7 +114,7 @@ def _dijkstra(start: np.ndarray, pred: np.ndarray, pcost: np.ndarray, sources: n
                     i = par
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _grid_tables(nbr: np.ndarray, goals: np.ndarray) -> np.ndarray:
     """Breadth-first from each goal cell over the 4-neighbour table (undirected: no reversal)."""
     v_count = nbr.shape[0]
@@ -139,7 +139,7 @@ def _grid_tables(nbr: np.ndarray, goals: np.ndarray) -> np.ndarray:
     return out
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _tables(succ, cost, goal_sources: np.ndarray, unit: bool) -> np.ndarray:
     start, pred, pcost = _reverse_csr(succ, cost)
     n_agents = goal_sources.shape[0]

@@ -24,16 +24,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
+from planner.geometry.jit import njit
 from worlds.grid import Grid
 
 MODELS = ("grid", "rotations")
 HEADING_MOVES = np.array([(1, 0), (0, 1), (-1, 0), (0, -1)], dtype=np.int64)  # heading h -> (di, dj)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _neighbours(cell_of: np.ndarray, cells: np.ndarray) -> np.ndarray:
     """(V, 4) compact index of the neighbour in each heading's direction, -1 when blocked or off-grid."""
     h_rows, w_cols = cell_of.shape

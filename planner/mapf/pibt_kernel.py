@@ -30,8 +30,9 @@ PIBT itself runs on cells; `pibt_step` turns the chosen cells into states of the
 
 from __future__ import annotations
 
-import numba
 import numpy as np
+
+from planner.geometry.jit import njit
 
 _MASK53 = 1.0 / 9007199254740992.0  # 2**-53
 # Rotations model: a candidate's extra time to go (in units of two quarter turns, capped at 1)
@@ -41,7 +42,7 @@ TIE_WEIGHT = 0.49
 TIE_NOISE = 0.5
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _next_random(x: np.uint64) -> np.uint64:
     """xorshift64: cheap, deterministic tie-breaking noise from the caller's seed."""
     x ^= x << np.uint64(13)
@@ -50,7 +51,7 @@ def _next_random(x: np.uint64) -> np.uint64:
     return x
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _exits(v, v_from, nbr, occ, goal_cell) -> tuple:
     """Neighbours of cell v other than v_from and dead ends where an agent rests at its goal:
     their count (capped at 2) and the last one seen."""
@@ -72,7 +73,7 @@ def _exits(v, v_from, nbr, occ, goal_cell) -> tuple:
     return count, last
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _swap_required(pusher, puller, v_pusher, v_puller, nbr, occ, goal_cell, dist) -> bool:
     """Would pusher only drive puller along a corridor into a dead end (LaCAM* Sec. 4)?"""
     limit = nbr.shape[0]
@@ -89,7 +90,7 @@ def _swap_required(pusher, puller, v_pusher, v_puller, nbr, occ, goal_cell, dist
         dist[pusher, v_pusher] == 0 or dist[pusher, v_puller] < dist[pusher, v_pusher])
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _swap_possible(v_pusher, v_puller, nbr, occ, goal_cell) -> bool:
     """Walking back from v_puller away from v_pusher, is there a branching cell to swap in?"""
     origin = v_pusher
@@ -106,7 +107,7 @@ def _swap_possible(v_pusher, v_puller, nbr, occ, goal_cell) -> bool:
     return False
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _pull(f, a, st_swap, st_next, p_from, p_to, res) -> None:
     """After a backing-off agent took its first candidate, pull its swap partner into its cell."""
     j = st_swap[f]
@@ -119,7 +120,7 @@ def _pull(f, a, st_swap, st_next, p_from, p_to, res) -> None:
     res[here_cell] = j
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _pibt_cells(p_from, order, fixed, csucc, keys0, cdist, nbr, goal_cell, occ, res, seed, use_swap,
                 p_to, noise_scale) -> bool:
     """PIBT on cells: fill `p_to` (N,) with each agent's next cell; False when `fixed` fails.
@@ -279,13 +280,13 @@ def _pibt_cells(p_from, order, fixed, csucc, keys0, cdist, nbr, goal_cell, occ, 
     return ok
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _quarters(h_from, h_to) -> int:
     d = (h_to - h_from) % 4
     return 2 if d == 2 else (0 if d == 0 else 1)
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _rot_to_go(a, v, h, cells, cdist, goal_cell, rot, fwd, half) -> float:
     """The rotations model's cost-to-go bound from cell v facing h (planner.mapf.space)."""
     g = goal_cell[a]
@@ -298,7 +299,7 @@ def _rot_to_go(a, v, h, cells, cdist, goal_cell, rot, fwd, half) -> float:
     return fwd * cdist[a, v] + turn
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def pibt_step(q_from, order, fixed, loc, cells, cdist, csucc, nbr, goal_cell, ticks, rotations,
               occ, res, seed, use_swap, q_to) -> bool:
     """Fill `q_to` (N,) with each agent's next state; False when `fixed` cannot be respected.

@@ -52,11 +52,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from planner.geometry.clearcells import segment_valid_quick, tables
 from planner.geometry.gridfield import cell_field, point_distances
+from planner.geometry.jit import njit
 from planner.geometry.sightlines import STACK, Sightlines, might_see
 from planner.motion import rest_to_rest_duration_s, turn_duration_s
 from planner.problem import Problem
@@ -98,7 +98,7 @@ class CornerPath:
         return self.points[self.vertices]
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _drive(length, mode, lim):
     if mode == MODE_EXECUTED:
         return rest_to_rest_duration_s(length, lim[0], lim[1], lim[2])
@@ -107,7 +107,7 @@ def _drive(length, mode, lim):
     return length
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _turn_cost(turn, mode, lim):
     if mode == MODE_EXECUTED:
         return turn_duration_s(turn, lim[3], lim[4], lim[5])
@@ -116,7 +116,7 @@ def _turn_cost(turn, mode, lim):
     return 0.0
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _turn(theta_in, theta_out):
     """|heading change| in [0, pi], the same arithmetic as the reference search."""
     # Headings come from atan2, so the difference lies in [0, 2 pi] and the reference's
@@ -130,7 +130,7 @@ def _turn(theta_in, theta_out):
 TURN_TABLE = 4096  # turn-time table resolution over [0, pi]
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _turn_table(mode, lim):
     """R(i pi / N), i = 0..N: R is non-decreasing, so neighbouring entries bound R from both sides."""
     tab = np.empty(TURN_TABLE + 1)
@@ -139,14 +139,14 @@ def _turn_table(mode, lim):
     return tab
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _turn_bounds(turn, tab):
     """(lower, upper) bounds on R(turn) from the table, with a cell of slack for rounding."""
     i = min(int(turn * (TURN_TABLE / math.pi)), TURN_TABLE)  # beyond pi: R(pi) bounds it above
     return tab[max(i - 1, 0)], tab[min(i + 2, TURN_TABLE)]
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _reaches(g_from, theta_from, theta, g, mode, lim, tab):
     """g_from + R(turn(theta_from, theta)) <= g, evaluating R exactly only when the bounds straddle."""
     turn = _turn(theta_from, theta)
@@ -160,7 +160,7 @@ def _reaches(g_from, theta_from, theta, g, mode, lim, tab):
     return g_from + _turn_cost(turn, mode, lim) <= g
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _dominated(k, k_theta, k_g, k_next, theta, g, mode, lim, tab):
     """Does an expanded state of the list starting at k reach (theta, g) at no more cost?"""
     while k >= 0:
@@ -170,7 +170,7 @@ def _dominated(k, k_theta, k_g, k_next, theta, g, mode, lim, tab):
     return False
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _valid(blocked, clear, deep, s, c, tol, pts, u, w):
     """The exact kernel on u-w, in the reference's orientation (lower index first), so every
     decision is bit-for-bit the one the full visibility graph makes."""
@@ -178,7 +178,7 @@ def _valid(blocked, clear, deep, s, c, tol, pts, u, w):
     return segment_valid_quick(blocked, clear, deep, s, c, tol, pts[a, 0], pts[a, 1], pts[b, 0], pts[b, 1])
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _voronoi_arc(theta, k, k_theta, k_next):
     """(cw, ccw) half-distances from heading theta to its nearest expanded neighbours k, ... .
 
@@ -196,7 +196,7 @@ def _voronoi_arc(theta, k, k_theta, k_next):
     return cw + 1e-12, ccw + 1e-12
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _lower_bound(a, lo, hi, x):
     """First index in a[lo:hi] (sorted) whose value is >= x."""
     while lo < hi:
@@ -208,7 +208,7 @@ def _lower_bound(a, lo, hi, x):
     return lo
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _arc_ranges(sorted_theta, lo, hi, a, b):
     """Index ranges of sorted_theta[lo:hi] (headings in [-pi, pi]) inside the arc [a, b],
     a < b, b - a < 2 pi, given in (-3 pi, 3 pi): at most two ranges when the arc wraps."""
@@ -222,7 +222,7 @@ def _arc_ranges(sorted_theta, lo, hi, a, b):
     return _lower_bound(sorted_theta, lo, hi, a), hi, lo, _upper(sorted_theta, lo, hi, b - two_pi)
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _upper(a, lo, hi, x):
     """First index in a[lo:hi] (sorted) whose value is > x."""
     while lo < hi:
@@ -234,14 +234,14 @@ def _upper(a, lo, hi, x):
     return lo
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _grown(a, cap):
     out = np.empty(cap, dtype=a.dtype)
     out[: a.shape[0]] = a
     return out
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _heading(st_theta, st_head, st_tail, pts, t):
     """Heading of state t (tail -> head), computed on first use: atan2 is the dearest part of
     making a state, and most states are dropped by cheaper tests first."""
@@ -253,7 +253,7 @@ def _heading(st_theta, st_head, st_tail, pts, t):
     return th
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _sift_up(heap, pos, key, i):
     v = heap[i]
     while i > 0:
@@ -267,7 +267,7 @@ def _sift_up(heap, pos, key, i):
     pos[v] = i
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _sift_down(heap, pos, key, i, hn):
     v = heap[i]
     while True:
@@ -285,7 +285,7 @@ def _sift_down(heap, pos, key, i, hn):
     pos[v] = i
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _heap_lowered(heap, pos, key, hn, v):
     """v's key went down (or v is new): restore the heap; returns its size."""
     if pos[v] < 0:
@@ -296,7 +296,7 @@ def _heap_lowered(heap, pos, key, hn, v):
     return hn
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _heap_pop(heap, pos, key, hn):
     """Remove the vertex with the least key (read heap[0] first); returns the new size."""
     pos[heap[0]] = -1
@@ -307,7 +307,7 @@ def _heap_pop(heap, pos, key, hn):
     return hn
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _search(pts, goal, blocked, blocked_t, clear, deep, runs, s, c, tol, reg_ptr, reg_idx, mode, lim, hv, hq,
             weight, bound):
     """A* over directed-edge states (module docstring). Returns (vertices, cost, stats).
@@ -588,7 +588,7 @@ def _search(pts, goal, blocked, blocked_t, clear, deep, runs, s, c, tol, reg_ptr
     return verts, st_dist[best], stats
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _heuristic(dists, goal, mode, lim):
     """D(distance to the goal) + t_p per vertex (0 at the goal)."""
     t_p = lim[6] if mode != MODE_LENGTH else 0.0

@@ -24,12 +24,12 @@ from __future__ import annotations
 import heapq
 import math
 
-import numba
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from planner.errors import NoPathFound
+from planner.geometry.jit import njit
 from planner.motion import rest_to_rest_duration_s, turn_duration_s
 from planner.problem import Path, Problem
 from planner.reference import cornergraph, refine
@@ -191,7 +191,7 @@ class ShortestLength(OptimalGraph):
 # --- the former implementation, kept as the reference the search is tested against ----------
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _fastest_edge_path(indptr, tails, heads, lengths, headings, start, goal, lim, executed):
     """Dijkstra over every directed edge; returns the edge ids of the best path (empty if none)."""
     v_m, t_p, v_i = lim[0], lim[6], lim[3]

@@ -25,10 +25,10 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from planner.geometry.clearcells import segment_valid_quick, tables
+from planner.geometry.jit import njit
 from planner.motion import rest_to_rest_duration_s, turn_duration_s
 from planner.problem import Path, Problem
 
@@ -42,14 +42,14 @@ _DIRS = np.array(
 ) / np.array([[1.0], [1.0], [1.0], [1.0], [math.sqrt(2)], [math.sqrt(2)], [math.sqrt(2)], [math.sqrt(2)]])
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _drive(length, mode, lim):
     if mode == MODE_EXECUTED:
         return rest_to_rest_duration_s(length, lim[0], lim[1], lim[2])
     return length / lim[0]
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _turn_cost(ax, ay, bx, by, mode, lim):
     """Cost of turning from direction a to direction b (0 if either has no length)."""
     if (ax == 0.0 and ay == 0.0) or (bx == 0.0 and by == 0.0):
@@ -60,7 +60,7 @@ def _turn_cost(ax, ay, bx, by, mode, lim):
     return turn / lim[3]
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def path_cost(p, n, mode, lim):
     """The objective's time of the polyline p[:n] (Eq. 33 or executed, `planner.motion`)."""
     total = n * lim[6]
@@ -72,7 +72,7 @@ def path_cost(p, n, mode, lim):
     return total
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _near_cost(p, n, k, x, y, mode, lim):
     """Cost of the parts of p[:n] that depend on node k when it sits at (x, y): its two
     drives and the turns at k - 1, k and k + 1."""
@@ -87,7 +87,7 @@ def _near_cost(p, n, k, x, y, mode, lim):
     return total
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _merge_local(p, n, k, x, y, mode, lim):
     """Cost of the parts of a - (x, y) - b, a = p[k - 1], b = p[k + 2], that depend on the
     merged node: its two drives and the turns at a, at it and at b."""
@@ -105,7 +105,7 @@ def _merge_local(p, n, k, x, y, mode, lim):
 MAX_LATTICE_AXIS = 48  # grown-cell corner lines per axis a merge window samples at most
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _axis_lattice(lo, hi, s, c):
     """Grown-cell corner coordinates k s -+ c in [lo, hi], thinned to MAX_LATTICE_AXIS."""
     first = int(math.floor(lo / s))
@@ -121,7 +121,7 @@ def _axis_lattice(lo, hi, s, c):
     return vals[:m:stride]
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _lattice_merge(p, n, k, blocked, clear, deep, s, c, tol, mode, lim):
     """The cheapest grown-cell corner q around a, k, k', b with a - q - b valid, or NaNs."""
     lo_x = min(p[k - 1, 0], p[k, 0], p[k + 1, 0], p[k + 2, 0]) - s
@@ -144,12 +144,12 @@ def _lattice_merge(p, n, k, blocked, clear, deep, s, c, tol, mode, lim):
     return math.nan, math.nan
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _ok(blocked, clear, deep, s, c, tol, ax, ay, bx, by):
     return segment_valid_quick(blocked, clear, deep, s, c, tol, ax, ay, bx, by)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _polish(p, n, k, blocked, clear, deep, s, c, tol, mode, lim, dirs, step, min_step):
     """Compass search on node k (its segments stay valid); True if it moved.
 
@@ -194,14 +194,14 @@ def _polish(p, n, k, blocked, clear, deep, s, c, tol, mode, lim, dirs, step, min
     return moved
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _delete(p, n, k):
     for i in range(k, n - 1):
         p[i, 0], p[i, 1] = p[i + 1, 0], p[i + 1, 1]
     return n - 1
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _drop(p, touched, n, k, now):
     """Delete node k of p[:n] (and its entry of `touched`); its neighbours changed `now`."""
     for i in range(k, n - 1):
@@ -210,7 +210,7 @@ def _drop(p, touched, n, k, now):
     return _delete(p, n, k)
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _stale(touched, n, lo, hi, since):
     """Did any node in [lo, hi] (clipped to the path) change in pass `since` or later?"""
     for i in range(max(lo, 0), min(hi, n - 1) + 1):
@@ -219,7 +219,7 @@ def _stale(touched, n, lo, hi, since):
     return False
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _refine(p, blocked, clear, deep, s, c, tol, mode, lim, dirs, max_passes):
     """Refine the polyline p (modified in place); returns the new node count.
 

@@ -37,11 +37,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from planner.geometry.clearcells import blocked_in, point_deep, summed_area, tables
 from planner.geometry.collision import segment_valid_compiled
+from planner.geometry.jit import njit
 from planner.problem import Problem
 
 QUICK_MIN_C = 1e-6  # below this clearance [m] every corner goes to the kernel
@@ -70,12 +70,12 @@ class VisibilityGraph:
     lengths_m: np.ndarray
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _ok(blocked, s, c, tol, x0, y0, x1, y1):
     return segment_valid_compiled(blocked, s, c, tol, x0, y0, x1, y1)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _is_wall(blocked, s, c, tol, x, y, r):
     """Is the free space around the valid point (x, y) a half-plane (probes of length r)?
 
@@ -100,7 +100,7 @@ def _is_wall(blocked, s, c, tol, x, y, r):
     return False
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _bend_corners(blocked, deep, s, c, tol, r):
     """Valid grown-cell corners that are not on a straight wall, in cell order (may repeat).
 

@@ -16,11 +16,11 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from planner.errors import NoPathFound
 from planner.geometry.grown import decidable, moves_table
+from planner.geometry.jit import njit
 from planner.problem import Path, Problem
 
 # (d_col, d_row) of the 8 moves; index order fixes neighbour order and so tie-breaking.
@@ -75,7 +75,7 @@ def move_table_reference(problem: Problem) -> np.ndarray:
     return ok
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _less(hf, hh, hc, i, j):
     if hf[i] != hf[j]:
         return hf[i] < hf[j]
@@ -84,7 +84,7 @@ def _less(hf, hh, hc, i, j):
     return hc[i] < hc[j]
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _swap(hf, hh, hc, hv, i, j):
     hf[i], hf[j] = hf[j], hf[i]
     hh[i], hh[j] = hh[j], hh[i]
@@ -92,7 +92,7 @@ def _swap(hf, hh, hc, hv, i, j):
     hv[i], hv[j] = hv[j], hv[i]
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _pop_root(hf, hh, hc, hv, size):
     """Drop the heap's root: move item `size` (the last, after the caller's decrement) to the
     root and sift it down through the first `size` items."""
@@ -112,7 +112,7 @@ def _pop_root(hf, hh, hc, hv, size):
             break
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def trace_parents(parent, start, goal):
     """The node chain start -> goal read back from the parent pointers (goal reached)."""
     length = 1
@@ -128,7 +128,7 @@ def trace_parents(parent, start, goal):
     return out
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _search(ok, moves, cost, start, goal):
     """Cell indices (row * W + col) from start to goal, or an empty array when unreachable."""
     h, w = ok.shape[0], ok.shape[1]

@@ -28,10 +28,10 @@ from __future__ import annotations
 
 import dataclasses
 
-import numba
 import numpy as np
 
 from planner.geometry.collision import Collision
+from planner.geometry.jit import njit
 from planner.problem import Problem
 from worlds.grid import Grid
 
@@ -86,7 +86,7 @@ def coarsen(blocked: np.ndarray, k: int) -> np.ndarray:
     return _coarsen(np.ascontiguousarray(blocked, dtype=np.bool_), k)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _coarsen(blocked, k):
     h, w = blocked.shape
     ny, nx = -(-h // k), -(-w // k)

@@ -23,10 +23,10 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from planner.errors import NoPathFound
+from planner.geometry.jit import njit
 from planner.motion import RobotLimits
 from planner.problem import Problem
 from planner.search.astar import MOVES, _less, _pop_root, _swap, move_table
@@ -52,7 +52,7 @@ def turn_costs(limits: RobotLimits, executed: bool) -> np.ndarray:
     return out
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _search(ok, moves, step_s, turn_s, start, goal, s_over_v, bound):
     """Cells (row * W + col) of the cheapest path, or an empty array when unreachable or when
     no path costs at most `bound`. A binary heap over arrays keyed (f, h, insertion), as

@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from planner.geometry.collision import Collision, segment_valid_compiled
+from planner.geometry.jit import njit
 
 
 def remove_collinear_cells(cells: np.ndarray) -> np.ndarray:
@@ -33,7 +33,7 @@ def remove_collinear_cells(cells: np.ndarray) -> np.ndarray:
     return c[keep]
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _collinear_keep(p, rel_tol):
     """Indices of the nodes `remove_collinear_points` keeps."""
     n = p.shape[0]
@@ -66,7 +66,7 @@ def remove_collinear_points(points: np.ndarray, rel_tol: float = 1e-9) -> np.nda
     return p[_collinear_keep(p, rel_tol)]
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _transitions_keep(blocked, s, c, tol, p):
     """Indices of the nodes `remove_transitions` keeps: from each anchor, the node before the
     first one it does not see (SIT.1), or the last node."""

@@ -32,12 +32,12 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from planner.errors import NoPathFound
 from planner.geometry.collision import segment_valid_sat
 from planner.geometry.grown import centres_valid, summed_area
+from planner.geometry.jit import njit
 from planner.problem import Path, Problem
 from planner.search.astar import trace_parents, warm_up_kernels
 
@@ -46,21 +46,21 @@ STEPS = np.array([(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), 
 _VELTKAMP = 134217729.0  # 2**27 + 1: splits a double into two 26-bit halves
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _split(x):
     t = x * _VELTKAMP
     hi = t - (t - x)
     return hi, x - hi
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _add(total, frac, q):
     """Neumaier step: total + q with the rounding error added to frac (|total| >= |q|)."""
     t = total + q
     return t, frac + ((total - t) + q)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def hypot_py(dx, dy):
     """sqrt(dx^2 + dy^2) as CPython 3.11's math.hypot computes it, bit for bit.
 
@@ -91,7 +91,7 @@ def hypot_py(dx, dy):
     return (h + (total - 1.0 + (f1 + f2 + f3)) / (2.0 * h)) / scale
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _before(hf, hg, hv, i, j):
     """Heap order: f, then g, then the node code x * H + y (Python's tuple order)."""
     if hf[i] != hf[j]:
@@ -101,14 +101,14 @@ def _before(hf, hg, hv, i, j):
     return hv[i] < hv[j]
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _swap(hf, hg, hv, i, j):
     hf[i], hf[j] = hf[j], hf[i]
     hg[i], hg[j] = hg[j], hg[i]
     hv[i], hv[j] = hv[j], hv[i]
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _box_clear(sat, s, c, x0, y0, x1, y1):
     """No blocked cell among the cells the kernel could test for the segment (x0, y0)-(x1, y1):
     the columns and rows of its bounding box grown by c, rounded outwards by 1e-6 cells (far
@@ -123,7 +123,7 @@ def _box_clear(sat, s, c, x0, y0, x1, y1):
     return sat[r_hi + 1, c_hi + 1] - sat[r_lo, c_hi + 1] - sat[r_hi + 1, c_lo] + sat[r_lo, c_lo] == 0
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _certainly_clear(sat, s, c, x0, y0, x1, y1):
     """True only when the exact kernel surely finds the segment valid (between valid points).
 
@@ -149,7 +149,7 @@ def _certainly_clear(sat, s, c, x0, y0, x1, y1):
     return True
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _point(code, hgt, s, start, goal, start_xy, goal_xy):
     """Where node `code` = x * H + y stands: the exact start or goal, or its cell centre."""
     if code == start:
@@ -159,7 +159,7 @@ def _point(code, hgt, s, start, goal, start_xy, goal_xy):
     return (code // hgt + 0.5) * s, (code % hgt + 0.5) * s
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _search(usable, blocked, sat, s, c, tol, steps, start, goal, start_xy, goal_xy):
     """Node codes from start to goal (x * H + y), or an empty array when the goal is unreachable."""
     hgt, wid = blocked.shape

@@ -47,8 +47,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
-import numba
 import numpy as np
+
+from planner.geometry.jit import njit
 
 Objective = Callable[[np.ndarray], np.ndarray]
 
@@ -147,7 +148,7 @@ def _draw_block(params: PSOParams, k0: int, count: int, n: int, d: int, rng: np.
     return w, r12, ro
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _move(x, v, pbest, gbest, w, r12, c1, c2, lb, ub, v_max):
     """Eq. 24-25 in place: velocity update clamped to +-v_max, position clipped to [lb, ub]."""
     n, d = x.shape
@@ -165,7 +166,7 @@ def _move(x, v, pbest, gbest, w, r12, c1, c2, lb, ub, v_max):
             v[i, j] = vij
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _keep_better(x, fx, best, best_f, gbest, gbest_f):
     """Rows of x that beat best_f replace best in place (pbest update; Eq. 26 for opposites).
 
@@ -194,7 +195,7 @@ def _keep_better(x, fx, best, best_f, gbest, gbest_f):
     return changed
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _opposites(pbest, gbest, r, lb, ub, centred, out):
     """Eq. 16 for every pbest row and for gbest (last row of out), clipped to [lb, ub].
 
@@ -212,7 +213,7 @@ def _opposites(pbest, gbest, r, lb, ub, centred, out):
             out[i, j] = min(max(o, lb[j]), ub[j])
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def stalled(f_now, stall, patience, rel_tol):
     """The stopping rules after one iteration, on stall = [reference f, iterations without
     improvement, target, give-up iteration, iterations run] (`stall_state`).

@@ -33,11 +33,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
 
 from planner.geometry.collision import segment_valid_compiled, segment_valid_sat
 from planner.geometry.grown import summed_area as grown_summed_area
+from planner.geometry.jit import njit
 from planner.motion import RobotLimits, rest_to_rest_duration_s, turn_duration_s
 from planner.search.thetastar import _certainly_clear
 from planner.swarm.pso import PSOParams, PSOResult, Swarm, _keep_better, _move, _opposites, run_swarm, stalled
@@ -61,7 +61,7 @@ class CostModel:
         return np.concatenate([[float(MODES.index(self.mode))], self.limits.as_array()])
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _drive_s(length, model):
     mode = model[0]
     if mode == 0.0:
@@ -71,7 +71,7 @@ def _drive_s(length, model):
     return rest_to_rest_duration_s(length, model[1], model[2], model[3])
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _turn_s(ux, uy, vx, vy, model):
     """Time of the turn between segment vectors u and v (|heading change| in [0, pi])."""
     if model[0] == 0.0 or (ux == 0.0 and uy == 0.0) or (vx == 0.0 and vy == 0.0):
@@ -82,12 +82,12 @@ def _turn_s(ux, uy, vx, vy, model):
     return turn_duration_s(theta, model[4], model[5], model[6])
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _pause_s(model):
     return 0.0 if model[0] == 0.0 else model[7]
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def subpath_cost(pts, prev, nxt, has_prev, has_next, model):
     """Share of the path's time of the run pts[0] .. pts[-1]: its drives, the turns at all of
     its nodes (at pts[0] from `prev`, at pts[-1] towards `nxt`, when there are such nodes) and
@@ -137,7 +137,7 @@ def summed_area(blocked: np.ndarray) -> np.ndarray:
     return grown_summed_area(blocked, np.int32)
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _valid(blocked, s, c, tol, sat, x0, y0, x1, y1):
     """The exact kernel's answer; with a summed-area table of the blocked cells (`sat`, not
     `NO_SAT`), a segment between in-map points whose pieces' grown boxes hold no blocked cell
@@ -153,7 +153,7 @@ def _valid(blocked, s, c, tol, sat, x0, y0, x1, y1):
     return segment_valid_compiled(blocked, s, c, tol, x0, y0, x1, y1)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def window_fitness(P, blocked, s, c, tol, win, flags, model, sat=NO_SAT):
     """f(P) of the module docstring for each row of P; win rows: A, B, prev, next; flags:
     has-prev, has-next (> 0). The same sum, in the same order, as `subpath_cost` of A, P, B.
@@ -186,7 +186,7 @@ def window_fitness(P, blocked, s, c, tol, win, flags, model, sat=NO_SAT):
     return out
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _window_block(
     x,
     v,

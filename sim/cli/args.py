@@ -254,10 +254,8 @@ def plan_from_args(args: argparse.Namespace, limits: RobotLimits | None = None) 
     from planner.base import solve
     from planner.geometry.kernels import announce_compilation
     from planner.registry import make_planner
-    from sim.cli.startup import start_numba
 
     planner = make_planner(args.algorithm)
-    start_numba()  # before the first kernel: numba's target without scipy's import (startup.py)
     with announce_compilation(_say_compiling):
         world, problem, scenario = problem_from_args(args, limits)
         plan = solve(planner, problem, np.random.default_rng(args.seed))

@@ -153,13 +153,11 @@ def _limits(args: argparse.Namespace, profile):
 def _external(args: argparse.Namespace, profile, limits):
     """(world, plan, plan JSON) of --path: the file's path, checked at the clearance."""
     from planner.pathfile import read_path
-    from sim.cli.startup import start_numba
     from sim.validation import external_plan
 
     given = [f"--{f.replace('_', '-')}" for f in _PLANNING_FLAGS if getattr(args, f) is not None]
     if given:
         raise ValueError(f"--path gives the path: drop {', '.join(given)}")
-    start_numba()  # before the path's exact check loads the first kernel (sim/cli/startup.py)
     world = load_request_world(args, None)
     grid = world.grid
     clearance = clearance_from_args(args, profile)

@@ -26,9 +26,9 @@ import time
 from collections import deque
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
+from planner.geometry.jit import njit
 from planner.mapf.cbs.focal import FocalQueue
 from worlds.grid import Grid
 
@@ -99,7 +99,7 @@ class CellGraph:
         return dist
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _bfs_from(moves: np.ndarray, sources: np.ndarray) -> np.ndarray:
     """(K, V) breadth-first steps from each source to every cell (-1 where unreachable)."""
     v_count = moves.shape[0]

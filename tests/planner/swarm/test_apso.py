@@ -194,29 +194,25 @@ def test_executed_objective_is_never_slower_than_eq33_for_the_same_seed(name):
         assert a <= b + 1e-9
 
 
-def test_every_kernel_loads_from_numba_cache_in_a_fresh_process():
-    """Issue 10: after one plan has filled numba's cache, a new process compiles nothing."""
+def test_every_kernel_loads_ahead_of_time_in_a_fresh_process():
+    """Issues 10 and 17: after one plan, a new process plans map1 without compiling anything and
+    without numba: every kernel it calls comes from the ahead-of-time module."""
     world = load_world("map1")
     problem = Problem.from_cells(world.grid, world.start_cell, world.goal_cell, 0.25)
-    solve(APSO(), problem, np.random.default_rng(0))  # fills the cache if needed
+    solve(APSO(), problem, np.random.default_rng(0))  # builds the module if needed
     script = (
-        "import numba, numpy as np\n"
+        "import sys, numpy as np\n"
         "from planner.base import solve\nfrom planner.problem import Problem\n"
         "from planner.registry import make_planner\nfrom worlds.catalog import load_world\n"
-        "import planner.swarm.apso, planner.swarm.window, planner.swarm.pso\n"
-        "import planner.search.prune, planner.search.heading_astar\n"
-        "import planner.geometry.collision, planner.search.astar, planner.motion\n"
+        "from planner.geometry import jit\n"
         "w = load_world('map1')\n"
         "p = Problem.from_cells(w.grid, w.start_cell, w.goal_cell, 0.25)\n"
-        "solve(make_planner('apso'), p, np.random.default_rng(0))\n"
-        "mods = [planner.swarm.window, planner.swarm.pso, planner.search.prune,\n"
-        "        planner.search.heading_astar, planner.geometry.collision,\n"
-        "        planner.search.astar, planner.motion]\n"
-        "for m in mods:\n"
-        "    for name, f in vars(m).items():\n"
-        "        if isinstance(f, numba.core.registry.CPUDispatcher) and f.signatures:\n"
-        "            assert not f.stats.cache_misses, (m.__name__, name, f.stats.cache_misses)\n"
-        "            assert f.stats.cache_hits, (m.__name__, name)\n"
+        "with jit.record_calls() as seen:\n"
+        "    solve(make_planner('apso'), p, np.random.default_rng(0))\n"
+        "assert 'numba' not in sys.modules, 'numba was imported'\n"
+        "assert len({k for k, _ in seen}) >= 10, seen\n"
+        "for name, key in seen:\n"
+        "    assert key in jit.REGISTRY[name]._aot, (name, key)\n"
         "print('ok')\n"
     )
     env = {**os.environ, "PYTHONPATH": str(ROOT)}

@@ -1,0 +1,191 @@
+"""The ahead-of-time kernel module: built once per source version, loaded with numpy only.
+
+`aot_kernels.json` lists which kernels to compile for which argument types (the calls the
+planning commands and the batch make; `scripts/aot_manifest.py` regenerates it) and every module
+that defines a kernel. Its tag hashes those modules' source files, the list, the Python, numpy
+and numba versions and the CPU (the code is compiled for this machine's CPU, as numba's jit
+does), so an edited kernel, an upgrade or another machine never loads stale code.
+
+The first call of a kernel in a process looks for `apso_kernels_<tag>` in the cache directory:
+`__pycache__` next to this file (as numba caches), or `$APSO_AOT_DIR`, or the user's cache
+directory when the package's folder is read-only. If it is missing, a child process builds it
+with numba's `pycc` (`python -m planner.geometry.aotbuild DIR NAME`, about as long as numba's own
+first compile; stderr says so), under a file lock so parallel processes build it once. If the
+build fails (no C compiler, a numba without `pycc`), a `.failed` file with the log is left
+beside it (delete it to try again), and every kernel runs on numba's jit as before. A process
+that finds another one building runs on the jit meanwhile. `APSO_AOT_BUILD=0` skips building.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.machinery
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]  # the folder holding worlds/, planner/, controller/, sim/
+MANIFEST = HERE / "aot_kernels.json"
+SUFFIX = importlib.machinery.EXTENSION_SUFFIXES[0]
+
+_tables: dict[str, dict] | None = None  # kernel name -> {argument key: function}
+_messages: list[str] = []  # what the loader said (tests read it)
+
+
+def table(kernel: str, on_build: Callable[[], None] = lambda: None) -> dict:
+    """{argument key: ahead-of-time function} of one kernel; empty when there is none.
+
+    The first call loads the module (or builds it, calling `on_build()` first)."""
+    global _tables
+    if _tables is None:
+        try:
+            _tables = _load(on_build)
+        except Exception as exc:  # noqa: BLE001 - any failure to load means: use the jit
+            _say(f"ahead-of-time kernels not loaded ({type(exc).__name__}: {exc}); using numba's jit")
+            _tables = {}
+    return _tables.get(kernel, {})
+
+
+def read_manifest(path: Path = MANIFEST) -> dict:
+    """The manifest with every argument key as the tuple `jit.arg_key` gives."""
+    data = json.loads(path.read_text())
+    for entry in data["kernels"]:
+        entry["args"] = tuple(tuple(a) if isinstance(a, list) else a for a in entry["args"])
+    return data
+
+
+def module_path(module: str) -> Path:
+    return ROOT.joinpath(*module.split(".")).with_suffix(".py")
+
+
+def tag(manifest_text: bytes, modules: list[str]) -> str:
+    """The hash naming the module: sources, manifest, versions, CPU (module docstring)."""
+    h = hashlib.sha256(manifest_text)
+    for own in ("jit.py", "aotbuild.py"):  # the argument keys and how the module is built
+        h.update((HERE / own).read_bytes())
+    for m in sorted(modules):
+        h.update(m.encode() + b"\0" + module_path(m).read_bytes())
+    for dist in ("numpy", "numba", "llvmlite"):  # their version files, found without importing them
+        spec = importlib.util.find_spec(dist)
+        version = Path(spec.origin).with_name("version.py" if dist == "numpy" else "_version.py")
+        h.update(dist.encode() + (version.read_bytes() if version.is_file() else spec.origin.encode()))
+    h.update(sys.version.encode() + SUFFIX.encode())
+    h.update(_cpu_id().encode())
+    return h.hexdigest()[:20]
+
+
+def _cpu_id() -> str:
+    """The CPU's model and feature flags (Linux), else what `platform` says."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            lines = [ln for ln in f.read(65536).splitlines() if ln.startswith(("model name", "flags"))]
+        return "\n".join(lines[:2])
+    except OSError:
+        import platform
+
+        return platform.machine() + platform.processor()
+
+
+def cache_dirs() -> list[Path]:
+    """Where the module may be: $APSO_AOT_DIR, else the package's __pycache__, else the user cache."""
+    if os.environ.get("APSO_AOT_DIR"):
+        return [Path(os.environ["APSO_AOT_DIR"])]
+    user = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "apso-warehouse"
+    return [HERE / "__pycache__", user]
+
+
+def _writable(d: Path) -> bool:
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return False
+    return os.access(d, os.W_OK)
+
+
+def _say(msg: str) -> None:
+    _messages.append(msg)
+    print(f"apso: {msg}", file=sys.stderr, flush=True)
+
+
+def _load(on_build: Callable[[], None]) -> dict[str, dict]:
+    text = MANIFEST.read_bytes()
+    manifest = read_manifest()
+    name = "apso_kernels_" + tag(text, manifest["modules"])
+    dirs = cache_dirs()
+    found = next((d / (name + SUFFIX) for d in dirs if (d / (name + SUFFIX)).is_file()), None)
+    if found is None:
+        if any((d / (name + ".failed")).is_file() for d in dirs):
+            return {}
+        if os.environ.get("APSO_AOT_BUILD", "1") == "0":
+            return {}
+        where = next((d for d in dirs if _writable(d)), None)
+        if where is None:
+            return {}
+        found = _build_locked(where, name, on_build)
+        if found is None:
+            return {}
+    mod = _import(found, name)
+    out: dict[str, dict] = {}
+    for i, entry in enumerate(manifest["kernels"]):
+        out.setdefault(entry["kernel"], {})[entry["args"]] = getattr(mod, f"k{i}")
+    return out
+
+
+def _import(path: Path, name: str):
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _build_locked(where: Path, name: str, on_build: Callable[[], None]) -> Path | None:
+    """Build `name` in `where` once across processes; its path, or None when the build failed."""
+    target = where / (name + SUFFIX)
+    lock = open(where / (name + ".lock"), "w")
+    try:
+        try:
+            import fcntl
+
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except ImportError:  # no fcntl (Windows): build without the lock
+            pass
+        except BlockingIOError:  # another process is building it: this one runs on the jit
+            return None
+        if target.is_file():
+            return target
+        on_build()
+        env = {**os.environ, "APSO_AOT": "0", "PYTHONPATH": os.pathsep.join(
+            p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p)}
+        done = subprocess.run(
+            [sys.executable, "-m", "planner.geometry.aotbuild", str(where), name],
+            env=env, capture_output=True, text=True, cwd=str(ROOT),
+        )
+        if done.returncode != 0 or not target.is_file():
+            failed = where / (name + ".failed")
+            failed.write_text(done.stdout[-20000:] + "\n" + done.stderr[-20000:])
+            _say(f"could not build the ahead-of-time kernels (log: {failed}); using numba's jit")
+            return None
+        if where == HERE / "__pycache__":
+            for old in where.glob("apso_kernels_*"):
+                if not old.name.startswith(name):
+                    old.unlink(missing_ok=True)
+        return target
+    finally:
+        lock.close()
+
+
+def numba_type(key):
+    """The numba type of an argument key (`jit.arg_key`)."""
+    import numpy as np
+    from numba.core import types
+    from numba.np.numpy_support import from_dtype
+
+    if isinstance(key, tuple):
+        dtype, ndim, layout, writable, aligned = key
+        return types.Array(from_dtype(np.dtype(dtype)), ndim, layout, readonly=not writable, aligned=aligned)
+    return from_dtype(np.dtype(key))
