@@ -7,8 +7,10 @@ plan` with apso, astar, thetastar and optimal on the six paper maps (what `apso 
 1,200-run batch of scripts/bench_experiment.py call) and `apso run --world map1 --no-rrd` (the
 README's main job); records every kernel called from Python with its argument types
 (`planner.geometry.jit.record_calls`) and lists every module that defines a kernel (their
-sources are part of the module's tag). `--check` only says whether the file is up to date.
-A kernel called with other types still runs, on numba's jit.
+sources are part of the modules' tag). A kernel that `apso plan` (apso) or `apso run` calls is
+in group "core", the others in "more": two modules, each built when one of its kernels is first
+called, so the first command after an install builds only what it uses. `--check` only says
+whether the file is up to date. A kernel called with other types still runs, on numba's jit.
 """
 
 from __future__ import annotations
@@ -44,18 +46,27 @@ def kernel_modules() -> list[str]:
     return sorted({k.py_func.__module__ for k in jit.REGISTRY.values()})
 
 
-def record() -> list[dict]:
+def _calls(commands: list[list[str]]) -> set:
     import sim.cli
     from planner.geometry import jit
 
-    commands = [["plan", "--world", m, "--algorithm", a, "--json"] for a in ALGORITHMS for m in MAPS]
-    commands.append(["run", "--world", "map1", "--no-rrd", "--json"])
     with jit.record_calls() as seen:
         for argv in commands:
             with redirect_stdout(io.StringIO()):
                 if sim.cli.main(argv) != 0:
                     raise SystemExit(f"failed: apso {' '.join(argv)}")
-    return [{"kernel": k, "args": list(a)} for k, a in sorted(seen, key=repr) if None not in a]
+    return {(k, a) for k, a in seen if None not in a}
+
+
+def record() -> list[dict]:
+    """The entries, each in group "core" (kernels `apso plan` and `apso run` call: the module the
+    first command builds) or "more" (the other planners' kernels, built when first called)."""
+    core = _calls([["plan", "--world", m, "--json"] for m in MAPS] + [["run", "--world", "map1", "--no-rrd"]])
+    more = _calls([["plan", "--world", m, "--algorithm", a, "--json"] for a in ALGORITHMS for m in MAPS])
+    core_kernels = {k for k, _ in core}
+    entries = [{"kernel": k, "args": list(a), "group": "core" if k in core_kernels else "more"}
+               for k, a in core | more]
+    return sorted(entries, key=lambda e: (e["group"], e["kernel"], repr(e["args"])))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -6,7 +6,8 @@ Each command runs `--repeats` times as a fresh process (warm numba cache, output
 the figure is the median wall time, printed as one JSON object beside `python -c "import
 numpy"` measured in the same run (the floor any numpy program pays), with the targets of the
 throughput issue. `--cold` also times one run of `apso plan` after deleting the compiled-kernel
-cache (what a first command on a new machine costs), then lets the next runs rebuild it.
+caches (numba's and the ahead-of-time module: what a first command on a new machine costs), then
+lets the next runs rebuild them.
 `--before-tree DIR` (a source tree of an older commit, e.g. `git archive OLD | tar -x -C DIR`)
 also times every command from that tree (`python -m sim.cli` with PYTHONPATH=DIR, the same
 interpreter and packages), interleaved with this tree's, and reports both and their ratio.
@@ -51,12 +52,14 @@ def timed(cmd: list[str], cwd: str, env: dict | None = None) -> tuple[float, flo
 
 
 def clear_kernel_cache() -> int:
-    """Delete numba's cache files of the four packages; returns how many were removed."""
+    """Delete numba's cache files and the ahead-of-time kernel module of the four packages
+    (planner/geometry/aot.py); returns how many files were removed."""
     removed = 0
     for pkg in ("worlds", "planner", "controller", "sim"):
-        for f in (ROOT / pkg).rglob("__pycache__/*.nb[ic]"):
-            f.unlink()
-            removed += 1
+        for pattern in ("__pycache__/*.nb[ic]", "__pycache__/apso_kernels_*"):
+            for f in (ROOT / pkg).rglob(pattern):
+                f.unlink()
+                removed += 1
     return removed
 
 

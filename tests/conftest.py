@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 from hypothesis import strategies as st
@@ -55,6 +57,10 @@ def pytest_sessionstart(session) -> None:
     take the files in an order of their own. Run here, in the controller before its workers
     start (or in the one process without xdist), the compile is paid once and cached on disk.
     """
+    # The ahead-of-time kernels (planner/geometry/aot.py): the suite builds only the "core"
+    # module (apso plan / apso run, what the CLI tests start in fresh processes); the other
+    # planners' kernels run on numba's jit here, as before. Workers and subprocesses inherit it.
+    os.environ.setdefault("APSO_AOT_BUILD", "core")
     if hasattr(session.config, "workerinput"):  # an xdist worker: the controller did it
         return
     from planner.base import solve

@@ -6,14 +6,17 @@ that defines a kernel. Its tag hashes those modules' source files, the list, the
 and numba versions and the CPU (the code is compiled for this machine's CPU, as numba's jit
 does), so an edited kernel, an upgrade or another machine never loads stale code.
 
-The first call of a kernel in a process looks for `apso_kernels_<tag>` in the cache directory:
+The kernels are in two groups (`scripts/aot_manifest.py`): "core", what `apso plan` and `apso
+run` call, and "more", the other planners'. The first call of a kernel in a process looks for its
+group's `apso_kernels_<group>_<tag>` in the cache directory:
 `__pycache__` next to this file (as numba caches), or `$APSO_AOT_DIR`, or the user's cache
 directory when the package's folder is read-only. If it is missing, a child process builds it
-with numba's `pycc` (`python -m planner.geometry.aotbuild DIR NAME`, about as long as numba's own
+with numba's `pycc` (`python -m planner.geometry.aotbuild DIR NAME GROUP`, about as long as numba's own
 first compile; stderr says so), under a file lock so parallel processes build it once. If the
 build fails (no C compiler, a numba without `pycc`), a `.failed` file with the log is left
 beside it (delete it to try again), and every kernel runs on numba's jit as before. A process
-that finds another one building runs on the jit meanwhile. `APSO_AOT_BUILD=0` skips building.
+that finds another one building runs on the jit meanwhile. `APSO_AOT_BUILD=0` skips building,
+`APSO_AOT_BUILD=core` builds only that group (the test suite's choice: tests/conftest.py).
 """
 
 from __future__ import annotations
@@ -33,27 +36,39 @@ ROOT = HERE.parents[1]  # the folder holding worlds/, planner/, controller/, sim
 MANIFEST = HERE / "aot_kernels.json"
 SUFFIX = importlib.machinery.EXTENSION_SUFFIXES[0]
 
-_tables: dict[str, dict] | None = None  # kernel name -> {argument key: function}
+_manifest: dict | None = None
+_group_of: dict[str, str] = {}  # kernel name -> its group in the manifest
+_tables: dict[str, dict[str, dict]] = {}  # group -> kernel name -> {argument key: function}
 _messages: list[str] = []  # what the loader said (tests read it)
 
 
 def table(kernel: str, on_build: Callable[[], None] = lambda: None) -> dict:
     """{argument key: ahead-of-time function} of one kernel; empty when there is none.
 
-    The first call loads the module (or builds it, calling `on_build()` first)."""
-    global _tables
-    if _tables is None:
-        try:
-            _tables = _load(on_build)
-        except Exception as exc:  # noqa: BLE001 - any failure to load means: use the jit
-            _say(f"ahead-of-time kernels not loaded ({type(exc).__name__}: {exc}); using numba's jit")
-            _tables = {}
-    return _tables.get(kernel, {})
+    The first call of a kernel of a group loads that group's module (or builds it, calling
+    `on_build()` first)."""
+    global _manifest
+    try:
+        if _manifest is None:
+            _manifest = read_manifest()
+            _group_of.update((e["kernel"], e["group"]) for e in _manifest["kernels"])
+        group = _group_of.get(kernel)
+        if group is None:
+            return {}
+        if group not in _tables:
+            _tables[group] = {}
+            _tables[group] = _load(_manifest, group, on_build)
+    except Exception as exc:  # noqa: BLE001 - any failure to load means: use the jit
+        _say(f"ahead-of-time kernels not loaded ({type(exc).__name__}: {exc}); using numba's jit")
+        return {}
+    return _tables[group].get(kernel, {})
 
 
 def read_manifest(path: Path = MANIFEST) -> dict:
-    """The manifest with every argument key as the tuple `jit.arg_key` gives."""
-    data = json.loads(path.read_text())
+    """The manifest with every argument key as the tuple `jit.arg_key` gives; `text` its bytes."""
+    text = path.read_bytes()
+    data = json.loads(text)
+    data["text"] = text
     for entry in data["kernels"]:
         entry["args"] = tuple(tuple(a) if isinstance(a, list) else a for a in entry["args"])
     return data
@@ -61,6 +76,11 @@ def read_manifest(path: Path = MANIFEST) -> dict:
 
 def module_path(module: str) -> Path:
     return ROOT.joinpath(*module.split(".")).with_suffix(".py")
+
+
+def module_name(manifest: dict, group: str) -> str:
+    """The file name (without suffix) of one group's module: `apso_kernels_<group>_<tag>`."""
+    return f"apso_kernels_{group}_{tag(manifest['text'], manifest['modules'])}"
 
 
 def tag(manifest_text: bytes, modules: list[str]) -> str:
@@ -112,27 +132,27 @@ def _say(msg: str) -> None:
     print(f"apso: {msg}", file=sys.stderr, flush=True)
 
 
-def _load(on_build: Callable[[], None]) -> dict[str, dict]:
-    text = MANIFEST.read_bytes()
-    manifest = read_manifest()
-    name = "apso_kernels_" + tag(text, manifest["modules"])
+def _load(manifest: dict, group: str, on_build: Callable[[], None]) -> dict[str, dict]:
+    name = module_name(manifest, group)
     dirs = cache_dirs()
     found = next((d / (name + SUFFIX) for d in dirs if (d / (name + SUFFIX)).is_file()), None)
     if found is None:
         if any((d / (name + ".failed")).is_file() for d in dirs):
             return {}
-        if os.environ.get("APSO_AOT_BUILD", "1") == "0":
+        build = os.environ.get("APSO_AOT_BUILD", "1")
+        if build == "0" or (build != "1" and group not in build.split(",")):
             return {}
         where = next((d for d in dirs if _writable(d)), None)
         if where is None:
             return {}
-        found = _build_locked(where, name, on_build)
+        found = _build_locked(where, name, group, on_build)
         if found is None:
             return {}
     mod = _import(found, name)
     out: dict[str, dict] = {}
     for i, entry in enumerate(manifest["kernels"]):
-        out.setdefault(entry["kernel"], {})[entry["args"]] = getattr(mod, f"k{i}")
+        if entry["group"] == group:
+            out.setdefault(entry["kernel"], {})[entry["args"]] = getattr(mod, f"k{i}")
     return out
 
 
@@ -143,7 +163,7 @@ def _import(path: Path, name: str):
     return mod
 
 
-def _build_locked(where: Path, name: str, on_build: Callable[[], None]) -> Path | None:
+def _build_locked(where: Path, name: str, group: str, on_build: Callable[[], None]) -> Path | None:
     """Build `name` in `where` once across processes; its path, or None when the build failed."""
     target = where / (name + SUFFIX)
     lock = open(where / (name + ".lock"), "w")
@@ -162,7 +182,7 @@ def _build_locked(where: Path, name: str, on_build: Callable[[], None]) -> Path 
         env = {**os.environ, "APSO_AOT": "0", "PYTHONPATH": os.pathsep.join(
             p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p)}
         done = subprocess.run(
-            [sys.executable, "-m", "planner.geometry.aotbuild", str(where), name],
+            [sys.executable, "-m", "planner.geometry.aotbuild", str(where), name, group],
             env=env, capture_output=True, text=True, cwd=str(ROOT),
         )
         if done.returncode != 0 or not target.is_file():
@@ -171,7 +191,7 @@ def _build_locked(where: Path, name: str, on_build: Callable[[], None]) -> Path 
             _say(f"could not build the ahead-of-time kernels (log: {failed}); using numba's jit")
             return None
         if where == HERE / "__pycache__":
-            for old in where.glob("apso_kernels_*"):
+            for old in where.glob(f"apso_kernels_{group}_*"):
                 if not old.name.startswith(name):
                     old.unlink(missing_ok=True)
         return target

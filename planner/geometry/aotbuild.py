@@ -1,9 +1,9 @@
 """Build the ahead-of-time kernel module (`planner.geometry.aot`) with numba's pycc.
 
-    python -m planner.geometry.aotbuild DIR NAME
+    python -m planner.geometry.aotbuild DIR NAME GROUP
 
 Run by `aot` in a child process (with APSO_AOT=0, so the kernels here are jit dispatchers):
-imports every module of the manifest, types each listed kernel for its argument types with the
+imports every module of the manifest, types each kernel of GROUP for its argument types with the
 jit (numba's cache makes that a load once the jit has compiled them), exports it as `k<i>` and
 compiles the module for this machine's CPU into DIR/NAME, moved into place whole.
 """
@@ -19,7 +19,7 @@ from planner.geometry import jit
 from planner.geometry.aot import SUFFIX, numba_type, read_manifest
 
 
-def build(where: Path, name: str) -> Path:
+def build(where: Path, name: str, group: str) -> Path:
     """Compile every manifest entry into `where/name` with pycc (runs in the child process)."""
     import importlib
     import shutil
@@ -37,6 +37,8 @@ def build(where: Path, name: str) -> Path:
     cc = CC(name)
     cc.target_cpu = "host"  # the jit compiles for the host CPU too; the tag names the CPU
     for i, entry in enumerate(manifest["kernels"]):
+        if entry["group"] != group:
+            continue
         disp = jit.REGISTRY[entry["kernel"]].dispatcher()
         argtys = tuple(numba_type(a) for a in entry["args"])
         disp.compile(argtys)
@@ -52,4 +54,4 @@ def build(where: Path, name: str) -> Path:
 
 
 if __name__ == "__main__":
-    build(Path(sys.argv[1]), sys.argv[2])
+    build(Path(sys.argv[1]), sys.argv[2], sys.argv[3])

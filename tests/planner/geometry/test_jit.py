@@ -39,8 +39,9 @@ def jit_only():
 
 
 def aot_kernels() -> dict[str, dict]:
+    """The core group's tables (the suite builds only that group: tests/conftest.py)."""
     manifest = aot.read_manifest()
-    tables = {e["kernel"]: aot.table(e["kernel"]) for e in manifest["kernels"]}
+    tables = {e["kernel"]: aot.table(e["kernel"]) for e in manifest["kernels"] if e["group"] == "core"}
     if not any(tables.values()):
         pytest.fail(f"the ahead-of-time module did not load: {aot._messages}")
     return tables
@@ -130,7 +131,7 @@ def test_apso_plan_imports_no_numba_and_a_missing_module_falls_back_to_the_same_
 
 
 def test_a_failed_build_is_not_retried_and_the_jit_runs(tmp_path):
-    name = "apso_kernels_" + aot.tag(aot.MANIFEST.read_bytes(), aot.read_manifest()["modules"])
+    name = aot.module_name(aot.read_manifest(), "core")
     (tmp_path / (name + ".failed")).write_text("no compiler\n")
     done = _plan_map1({"APSO_AOT_DIR": str(tmp_path)})
     assert done.returncode == 0, done.stderr[-2000:]
@@ -139,7 +140,7 @@ def test_a_failed_build_is_not_retried_and_the_jit_runs(tmp_path):
 
 
 def test_the_tag_changes_with_a_kernel_source_or_the_manifest(tmp_path, monkeypatch):
-    text = aot.MANIFEST.read_bytes()
+    text = aot.read_manifest()["text"]
     mods = ["planner.motion"]
     monkeypatch.setattr(aot, "ROOT", tmp_path)
     src = (ROOT / "planner" / "motion.py").read_bytes()
