@@ -82,6 +82,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--algorithms", default="apso,astar,thetastar,optimal")
     ap.add_argument("--fine-pairs", type=int, default=3)
     args = ap.parse_args(argv)
+    from planner.geometry.aot import allow_build
+
+    allow_build()  # build a missing module, as the CLI does
     cases = {}
     for name in ("map1", "map2", "map3", "map4", "map5", "map6"):
         w = load_world(name)

@@ -64,6 +64,7 @@ def pytest_sessionstart(session) -> None:
     if hasattr(session.config, "workerinput"):  # an xdist worker: the controller did it
         return
     from planner.base import solve
+    from planner.geometry import aot
     from planner.mapf.solvers import warm_up as warm_up_mapf
     from planner.problem import Problem
     from planner.registry import algorithm_names, make_planner
@@ -72,8 +73,12 @@ def pytest_sessionstart(session) -> None:
 
     world = load_world("map1")
     problem = Problem.from_cells(world.grid, world.start_cell, world.goal_cell, 0.25)
-    for name in algorithm_names():
-        if name not in ("rrt", "birrt", "prm"):  # OMPL: no numba kernels
-            solve(make_planner(name), problem, np.random.default_rng(0))
+    aot.allow_build()  # the warm-up builds the core module if missing; tests only load it
+    try:
+        for name in algorithm_names():
+            if name not in ("rrt", "birrt", "prm"):  # OMPL: no numba kernels
+                solve(make_planner(name), problem, np.random.default_rng(0))
+    finally:
+        aot.allow_build(False)
     warm_up_mapf()
     merge_rectangles(world.grid.blocked)

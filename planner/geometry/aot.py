@@ -7,15 +7,16 @@ and numba versions and the CPU (the code is compiled for this machine's CPU, as 
 does), so an edited kernel, an upgrade or another machine never loads stale code.
 
 The kernels are in two groups (`scripts/aot_manifest.py`): "core", what `apso plan` and `apso
-run` call, and "more", the other planners'. The first call of a kernel in a process looks for its
-group's `apso_kernels_<group>_<tag>` in the cache directory:
-`__pycache__` next to this file (as numba caches), or `$APSO_AOT_DIR`, or the user's cache
-directory when the package's folder is read-only. If it is missing, a child process builds it
-with numba's `pycc` (`python -m planner.geometry.aotbuild DIR NAME GROUP`, about as long as numba's own
-first compile; stderr says so), under a file lock so parallel processes build it once. If the
-build fails (no C compiler, a numba without `pycc`), a `.failed` file with the log is left
-beside it (delete it to try again), and every kernel runs on numba's jit as before. A process
-that finds another one building runs on the jit meanwhile. `APSO_AOT_BUILD=0` skips building,
+run` call, and "more", the other planners'. The first call of a kernel in a process looks for
+its group's `apso_kernels_<group>_<tag>` in the cache directory: `__pycache__` next to this file
+(as numba caches), or `$APSO_AOT_DIR`, or the user's cache directory when the package's folder
+is read-only. If it is missing and the process may build (`allow_build`: the `apso` commands do;
+a library caller, a Ray or pool worker only loads), a child process builds it with numba's
+`pycc` (`python -m planner.geometry.aotbuild DIR NAME GROUP`: numba's own first compile plus as
+long again; stderr says so), under a file lock so parallel processes build it once; a process
+that finds another one building runs on the jit meanwhile. If the build fails (no C compiler, a
+numba without `pycc`), a `.failed` file with the log is left beside it (delete it to try again)
+and every kernel runs on numba's jit as before. `APSO_AOT_BUILD=0` skips building,
 `APSO_AOT_BUILD=core` builds only that group (the test suite's choice: tests/conftest.py).
 """
 
@@ -40,6 +41,14 @@ _manifest: dict | None = None
 _group_of: dict[str, str] = {}  # kernel name -> its group in the manifest
 _tables: dict[str, dict[str, dict]] = {}  # group -> kernel name -> {argument key: function}
 _messages: list[str] = []  # what the loader said (tests read it)
+_build_allowed = False  # only a process that asked (the CLI) builds a missing module
+
+
+def allow_build(allowed: bool = True) -> None:
+    """Let this process build a missing module (the `apso` CLI does; a library caller, a Ray
+    worker or a benchmark only loads what is there and otherwise runs on the jit)."""
+    global _build_allowed
+    _build_allowed = allowed
 
 
 def table(kernel: str, on_build: Callable[[], None] = lambda: None) -> dict:
@@ -140,7 +149,7 @@ def _load(manifest: dict, group: str, on_build: Callable[[], None]) -> dict[str,
         if any((d / (name + ".failed")).is_file() for d in dirs):
             return {}
         build = os.environ.get("APSO_AOT_BUILD", "1")
-        if build == "0" or (build != "1" and group not in build.split(",")):
+        if not _build_allowed or build == "0" or (build != "1" and group not in build.split(",")):
             return {}
         where = next((d for d in dirs if _writable(d)), None)
         if where is None:

@@ -99,6 +99,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     code = 0
     command = " ".join(filter(None, [args.command, getattr(args, "fleet_command", None)]))
+    from planner.geometry.aot import allow_build
+
+    allow_build()  # a missing ahead-of-time kernel module is built by a command, once (aot.py)
     try:
         result = args.func(args)
     except KeyboardInterrupt:

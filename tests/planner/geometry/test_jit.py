@@ -152,3 +152,16 @@ def test_the_tag_changes_with_a_kernel_source_or_the_manifest(tmp_path, monkeypa
     assert aot.tag(text, mods) != before  # a stale module is never loaded: its name differs
     (tmp_path / "planner" / "motion.py").write_bytes(src)
     assert aot.tag(text + b" ", mods) != before
+
+
+def test_a_library_caller_never_builds_it_loads_or_runs_the_jit(tmp_path):
+    code = (
+        "import sys, numpy as np\nfrom planner.base import solve\nfrom planner.problem import Problem\n"
+        "from planner.registry import make_planner\nfrom worlds.catalog import load_world\n"
+        "w = load_world('map1')\np = Problem.from_cells(w.grid, w.start_cell, w.goal_cell, 0.25)\n"
+        "solve(make_planner('apso'), p, np.random.default_rng(0))\nprint('numba' in sys.modules)\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "APSO_AOT_DIR": str(tmp_path), "APSO_AOT_BUILD": "1"}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == "True" and list(tmp_path.iterdir()) == []
