@@ -265,7 +265,7 @@ def plan_from_args(args: argparse.Namespace, limits: RobotLimits | None = None) 
 def _say_compiling() -> None:
     print(
         "apso: compiling the planning kernels once (the first run after an install or upgrade, "
-        "~10-20 s); later runs load them from numba's cache",
+        "a minute or two); later runs load them ahead of time",
         file=sys.stderr,
         flush=True,
     )
