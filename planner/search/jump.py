@@ -34,8 +34,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from planner.geometry.jit import njit
 
 # (d_col, d_row) in A*'s order (`planner.search.astar.MOVES`): even indices straight, odd diagonal
 _DC = np.array([1, 1, 0, -1, -1, -1, 0, 1], dtype=np.int64)
@@ -43,7 +44,7 @@ _DR = np.array([0, 1, 1, 1, 0, -1, -1, -1], dtype=np.int64)
 SQRT2 = math.sqrt(2.0)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def pack_moves(ok):
     """(H, W) uint8: bit k set when ok[row, col, k] (A*'s (H, W, 8) bool move table)."""
     h, w = ok.shape[0], ok.shape[1]
@@ -58,12 +59,12 @@ def pack_moves(ok):
     return out
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _has(mask, cell, k):
     return (mask[cell] >> k) & 1
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _forced(mask, w, y, d):
     """Moves of y that are not pruned, entered by move d from p = y - d (module docstring)."""
     step = _DR[d] * w + _DC[d]
@@ -106,14 +107,14 @@ def _forced(mask, w, y, d):
     return out
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _octile(r, c, gr, gc):
     dr, dc = abs(r - gr), abs(c - gc)
     lo, hi = min(dr, dc), max(dr, dc)
     return (hi - lo) + lo * SQRT2
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _scan_straight(mask, w, y, d, goal):
     """From y (not itself tested) along straight d: (the first jump point or the goal, steps),
     or (-1, 0) at a dead end."""
@@ -127,7 +128,7 @@ def _scan_straight(mask, w, y, d, goal):
     return -1, 0
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _search(mask, start, goal):
     """Jump points from start to goal (cell indices row * W + col), or an empty array."""
     h, w = mask.shape
@@ -254,12 +255,12 @@ def _search(mask, start, goal):
     return _unfold(parent, start, goal, w)
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _sign(x):
     return 1 if x > 0 else (-1 if x < 0 else 0)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _unfold(parent, start, goal, w):
     """Every cell from start to goal: the jump points' chain with the straight or diagonal runs
     between them filled in."""

@@ -20,18 +20,18 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from planner.geometry.collision import segment_valid_sat
+from planner.geometry.jit import njit
 
 
-@numba.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _dist(ax, ay, bx, by):
     return math.sqrt((ax - bx) ** 2 + (ay - by) ** 2)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _pull(pts, keep, blocked, sat, s, c, tol):
     """Drop interior vertices whose neighbours (among the kept ones) see each other; True when
     one was dropped."""
@@ -52,7 +52,7 @@ def _pull(pts, keep, blocked, sat, s, c, tol):
     return changed
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _shift(pts, keep, blocked, sat, s, c, tol, radius):
     """Move each kept interior vertex to its best valid fine cell centre within `radius` cells;
     True when one moved."""

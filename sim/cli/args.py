@@ -254,10 +254,8 @@ def plan_from_args(args: argparse.Namespace, limits: RobotLimits | None = None) 
     from planner.base import solve
     from planner.geometry.kernels import announce_compilation
     from planner.registry import make_planner
-    from sim.cli.startup import start_numba
 
     planner = make_planner(args.algorithm)
-    start_numba()  # before the first kernel: numba's target without scipy's import (startup.py)
     with announce_compilation(_say_compiling):
         world, problem, scenario = problem_from_args(args, limits)
         plan = solve(planner, problem, np.random.default_rng(args.seed))
@@ -267,7 +265,7 @@ def plan_from_args(args: argparse.Namespace, limits: RobotLimits | None = None) 
 def _say_compiling() -> None:
     print(
         "apso: compiling the planning kernels once (the first run after an install or upgrade, "
-        "~10-20 s); later runs load them from numba's cache",
+        "a minute or two); later runs load them ahead of time",
         file=sys.stderr,
         flush=True,
     )
