@@ -14,7 +14,9 @@ cell by at least a cell width, far beyond the kernel's 1e-9 m tolerance and any 
 where a segment crosses a column. A segment whose endpoints pass the kernel's border test and
 whose every crossed cell is clear is therefore valid, and `segment_valid_quick` answers True
 without the kernel; in every other case it asks the kernel. Its answer is always the kernel's,
-so a search or refinement using it makes bit-for-bit the same decisions, only faster.
+so a search or refinement using it makes bit-for-bit the same decisions, only faster. Its
+last resort is the kernel variant that skips blocked-free stretches by a summed-area table
+(`planner.geometry.collision.segment_valid_sat`), the same answer again.
 
 `deep[r, q]` is the converse: some blocked cell within floor(c / s) - 1 cells, so the whole
 closed cell lies at least one cell width inside that cell's grown square and no point in it is
@@ -30,7 +32,7 @@ import weakref
 import numba
 import numpy as np
 
-from planner.geometry.collision import Collision, segment_valid_compiled
+from planner.geometry.collision import Collision, segment_valid_sat
 
 
 @numba.njit(cache=True)
@@ -89,14 +91,26 @@ def deep_cells(blocked: np.ndarray, s: float, c: float) -> np.ndarray:
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def tables(collision: Collision) -> tuple[np.ndarray, np.ndarray]:
-    """(clear, deep) for this kernel's grid and clearance, computed once per `Collision`."""
+def _cached(collision: Collision) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     got = _CACHE.get(collision)
     if got is None:
         blocked, s, c, tol = collision.arrays
-        got = (clear_cells(blocked, s, c, tol), deep_cells(blocked, s, c))
+        sat = summed_area(np.ascontiguousarray(blocked, dtype=np.bool_))
+        got = (clear_cells(blocked, s, c, tol), deep_cells(blocked, s, c), sat)
         _CACHE[collision] = got
     return got
+
+
+def tables(collision: Collision) -> tuple[np.ndarray, np.ndarray]:
+    """(clear, deep) for this kernel's grid and clearance, computed once per `Collision`."""
+    clear, deep, _ = _cached(collision)
+    return clear, deep
+
+
+def sat_table(collision: Collision) -> np.ndarray:
+    """The summed-area table of the kernel's blocked cells ((H + 1, W + 1) int64, `summed_area`)
+    that `segment_valid_quick` hands to `segment_valid_sat`, computed once per `Collision`."""
+    return _cached(collision)[2]
 
 
 @numba.njit(cache=True, inline="always")
@@ -168,11 +182,13 @@ def segment_deep(deep, s, x0, y0, x1, y1):
 
 
 @numba.njit(cache=True)
-def segment_valid_quick(blocked, clear, deep, s, c, tol, x0, y0, x1, y1):
+def segment_valid_quick(blocked, sat, clear, deep, s, c, tol, x0, y0, x1, y1):
     """The exact kernel's answer: True when `segment_clear` certifies the segment, False when
-    `segment_deep` does, else the kernel's."""
+    `segment_deep` does, else the kernel's, by `segment_valid_sat` with the summed-area table
+    `sat` of `blocked` (which skips the blocked-free stretches and tests the same cells with
+    the same arithmetic; `sat_table`). A `sat` of another shape means the plain kernel."""
     if segment_clear(clear, s, c, tol, x0, y0, x1, y1):
         return True
     if segment_deep(deep, s, x0, y0, x1, y1):
         return False
-    return segment_valid_compiled(blocked, s, c, tol, x0, y0, x1, y1)
+    return segment_valid_sat(blocked, sat, s, c, tol, x0, y0, x1, y1)

@@ -55,7 +55,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from planner.geometry.clearcells import segment_valid_quick, tables
+from planner.geometry.clearcells import sat_table, segment_valid_quick, tables
 from planner.geometry.gridfield import cell_field, point_distances
 from planner.geometry.sightlines import STACK, Sightlines, might_see
 from planner.motion import rest_to_rest_duration_s, turn_duration_s
@@ -171,11 +171,12 @@ def _dominated(k, k_theta, k_g, k_next, theta, g, mode, lim, tab):
 
 
 @numba.njit(cache=True, inline="always")
-def _valid(blocked, clear, deep, s, c, tol, pts, u, w):
+def _valid(blocked, sat, clear, deep, s, c, tol, pts, u, w):
     """The exact kernel on u-w, in the reference's orientation (lower index first), so every
     decision is bit-for-bit the one the full visibility graph makes."""
     a, b = (u, w) if u < w else (w, u)
-    return segment_valid_quick(blocked, clear, deep, s, c, tol, pts[a, 0], pts[a, 1], pts[b, 0], pts[b, 1])
+    return segment_valid_quick(blocked, sat, clear, deep, s, c, tol,
+                               pts[a, 0], pts[a, 1], pts[b, 0], pts[b, 1])
 
 
 @numba.njit(cache=True)
@@ -308,8 +309,8 @@ def _heap_pop(heap, pos, key, hn):
 
 
 @numba.njit(cache=True)
-def _search(pts, goal, blocked, blocked_t, clear, deep, runs, s, c, tol, reg_ptr, reg_idx, mode, lim, hv, hq,
-            weight, bound):
+def _search(pts, goal, blocked, blocked_t, sat, clear, deep, runs, s, c, tol, reg_ptr, reg_idx, mode, lim, hv,
+            hq, weight, bound):
     """A* over directed-edge states (module docstring). Returns (vertices, cost, stats).
 
     States are queued by g + weight * hq (hq[v] per vertex); moves with g + hv >= bound are
@@ -520,7 +521,7 @@ def _search(pts, goal, blocked, blocked_t, clear, deep, runs, s, c, tol, reg_ptr
         live = not _dominated(kept_first[w], k_theta, k_g, k_next, theta, g, mode, lim, tab)
         if live:
             tests += 1
-            live = _valid(blocked, clear, deep, s, c, tol, pts, st_tail[sid], w)
+            live = _valid(blocked, sat, clear, deep, s, c, tol, pts, st_tail[sid], w)
         if live and w == goal:
             best = sid
             break
@@ -639,7 +640,8 @@ def search(problem: Problem, objective: str | None = None) -> CornerPath | None:
     lim = problem.limits.as_array()
     hv = _heuristic(np.hypot(*(sight.points - sight.points[1]).T), 1, mode, lim)
     clear, deep = tables(problem.collision)
-    args = (sight.points, 1, sight.blocked, sight.blocked_t, clear, deep, sight.runs, s, c, tol,
+    sat = sat_table(problem.collision)
+    args = (sight.points, 1, sight.blocked, sight.blocked_t, sat, clear, deep, sight.runs, s, c, tol,
             sight.reg_ptr, sight.reg_idx, mode, lim, hv)
     hq = _heuristic(_guide_distances(problem, sight), 1, mode, lim)
     verts, first, _ = _search(*args, hq, GUIDED_WEIGHT, np.inf)

@@ -28,7 +28,8 @@ import math
 import numba
 import numpy as np
 
-from planner.geometry.clearcells import segment_valid_quick, tables
+from planner.geometry.clearcells import point_deep, sat_table, tables
+from planner.geometry.collision import segment_valid_sat
 from planner.motion import rest_to_rest_duration_s, turn_duration_s
 from planner.problem import Path, Problem
 
@@ -122,7 +123,7 @@ def _axis_lattice(lo, hi, s, c):
 
 
 @numba.njit(cache=True)
-def _lattice_merge(p, n, k, blocked, clear, deep, s, c, tol, mode, lim):
+def _lattice_merge(p, n, k, blocked, sat, deep, s, c, tol, mode, lim):
     """The cheapest grown-cell corner q around a, k, k', b with a - q - b valid, or NaNs."""
     lo_x = min(p[k - 1, 0], p[k, 0], p[k + 1, 0], p[k + 2, 0]) - s
     hi_x = max(p[k - 1, 0], p[k, 0], p[k + 1, 0], p[k + 2, 0]) + s
@@ -136,21 +137,51 @@ def _lattice_merge(p, n, k, blocked, clear, deep, s, c, tol, mode, lim):
             cost[i * ys.shape[0] + j] = _merge_local(p, n, k, xs[i], ys[j], mode, lim)
     ax, ay = p[k - 1, 0], p[k - 1, 1]
     bx, by = p[k + 2, 0], p[k + 2, 1]
-    for q in np.argsort(cost):
+    for q in np.argsort(cost):  # the first valid one in cost order
         qx, qy = xs[q // ys.shape[0]], ys[q % ys.shape[0]]
-        if (_ok(blocked, clear, deep, s, c, tol, ax, ay, qx, qy)
-                and _ok(blocked, clear, deep, s, c, tol, qx, qy, bx, by)):
+        # Most candidates are invalid (the window straddles an obstacle): rule them out by
+        # the deep cells first, which only ever rejects what the kernel would reject.
+        if point_deep(deep, s, qx, qy) or _crosses_deep(deep, s, ax, ay, qx, qy) or _crosses_deep(
+            deep, s, qx, qy, bx, by
+        ):
+            continue
+        if (_ok(blocked, sat, deep, s, c, tol, ax, ay, qx, qy)
+                and _ok(blocked, sat, deep, s, c, tol, qx, qy, bx, by)):
             return qx, qy
     return math.nan, math.nan
 
 
 @numba.njit(cache=True, inline="always")
-def _ok(blocked, clear, deep, s, c, tol, ax, ay, bx, by):
-    return segment_valid_quick(blocked, clear, deep, s, c, tol, ax, ay, bx, by)
+def _ok(blocked, sat, deep, s, c, tol, ax, ay, bx, by):
+    """The exact kernel's answer, by the variant that skips blocked-free stretches with the
+    summed-area table `sat` (`segment_valid_sat`). The clear-cell walk and the deep sampling
+    of `planner.geometry.clearcells.segment_valid_quick` cost more than they save here: the
+    refinement's segments graze obstacles, where neither certificate settles them."""
+    return segment_valid_sat(blocked, sat, s, c, tol, ax, ay, bx, by)
+
+
+DEEP_STEP_CELLS = 4.0  # spacing of `_crosses_deep`'s samples [cells]
 
 
 @numba.njit(cache=True)
-def _polish(p, n, k, blocked, clear, deep, s, c, tol, mode, lim, dirs, step, min_step):
+def _crosses_deep(deep, s, x0, y0, x1, y1):
+    """True only when the segment is certainly invalid: one of its points, sampled every
+    DEEP_STEP_CELLS cells strictly between the ends, lies in a deep cell (no point of a deep
+    cell is valid, `planner.geometry.clearcells`). Any spacing is sound; 4 cells is well
+    inside the deep core of a grown wall (2 floor(c / s) - 1 cells thick), so a segment that
+    crosses one is caught at a quarter of `segment_deep`'s reads. False says nothing."""
+    dx = x1 - x0
+    dy = y1 - y0
+    n = int(math.hypot(dx, dy) / (DEEP_STEP_CELLS * s)) + 1
+    for i in range(1, n):
+        t = i / n
+        if point_deep(deep, s, x0 + t * dx, y0 + t * dy):
+            return True
+    return False
+
+
+@numba.njit(cache=True)
+def _polish(p, n, k, blocked, sat, deep, s, c, tol, mode, lim, dirs, step, min_step):
     """Compass search on node k (its segments stay valid); True if it moved.
 
     Besides the eight compass directions it tries sliding k along each of its two segments:
@@ -179,8 +210,8 @@ def _polish(p, n, k, blocked, clear, deep, s, c, tol, mode, lim, dirs, step, min
             qx = x + step * ux
             qy = y + step * uy
             cost = _near_cost(p, n, k, qx, qy, mode, lim)
-            if cost < cur - _GAIN and _ok(blocked, clear, deep, s, c, tol, ax, ay, qx, qy) and _ok(
-                blocked, clear, deep, s, c, tol, qx, qy, bx, by
+            if cost < cur - _GAIN and _ok(blocked, sat, deep, s, c, tol, ax, ay, qx, qy) and _ok(
+                blocked, sat, deep, s, c, tol, qx, qy, bx, by
             ):
                 x, y, cur = qx, qy, cost
                 p[k, 0], p[k, 1] = x, y
@@ -220,7 +251,7 @@ def _stale(touched, n, lo, hi, since):
 
 
 @numba.njit(cache=True)
-def _refine(p, blocked, clear, deep, s, c, tol, mode, lim, dirs, max_passes):
+def _refine(p, blocked, sat, deep, s, c, tol, mode, lim, dirs, max_passes):
     """Refine the polyline p (modified in place); returns the new node count.
 
     A move is retried only when a node its cost depends on (two either side) changed since
@@ -238,7 +269,7 @@ def _refine(p, blocked, clear, deep, s, c, tol, mode, lim, dirs, max_passes):
         k = 1
         while k < n - 1:
             if _stale(touched, n, k - 2, k + 2, since) and _ok(
-                blocked, clear, deep, s, c, tol, p[k - 1, 0], p[k - 1, 1], p[k + 1, 0], p[k + 1, 1]
+                blocked, sat, deep, s, c, tol, p[k - 1, 0], p[k - 1, 1], p[k + 1, 0], p[k + 1, 1]
             ):
                 trial[:n] = p[:n]
                 m = _delete(trial, n, k)
@@ -278,16 +309,16 @@ def _refine(p, blocked, clear, deep, s, c, tol, mode, lim, dirs, max_passes):
                 elif cand == 3:
                     qx, qy = 0.5 * (p[k, 0] + p[k + 1, 0]), 0.5 * (p[k, 1] + p[k + 1, 1])
                 else:  # the cheapest valid grown-cell corner around the window
-                    qx, qy = _lattice_merge(p, n, k, blocked, clear, deep, s, c, tol, mode, lim)
+                    qx, qy = _lattice_merge(p, n, k, blocked, sat, deep, s, c, tol, mode, lim)
                     if qx != qx:  # NaN: none valid
                         continue
-                if not (_ok(blocked, clear, deep, s, c, tol, ax, ay, qx, qy)
-                        and _ok(blocked, clear, deep, s, c, tol, qx, qy, bx, by)):
+                if not (_ok(blocked, sat, deep, s, c, tol, ax, ay, qx, qy)
+                        and _ok(blocked, sat, deep, s, c, tol, qx, qy, bx, by)):
                     continue
                 trial[:n] = p[:n]
                 m = _delete(trial, n, k + 1)
                 trial[k, 0], trial[k, 1] = qx, qy
-                _polish(trial, m, k, blocked, clear, deep, s, c, tol, mode, lim, dirs, step0, min_step)
+                _polish(trial, m, k, blocked, sat, deep, s, c, tol, mode, lim, dirs, step0, min_step)
                 cost = path_cost(trial, m, mode, lim)
                 if cost < best:
                     best, best_x, best_y = cost, trial[k, 0], trial[k, 1]
@@ -300,7 +331,7 @@ def _refine(p, blocked, clear, deep, s, c, tol, mode, lim, dirs, max_passes):
         # move each bend
         for k in range(1, n - 1):
             if _stale(touched, n, k - 2, k + 2, since) and _polish(
-                p, n, k, blocked, clear, deep, s, c, tol, mode, lim, dirs, step0, min_step
+                p, n, k, blocked, sat, deep, s, c, tol, mode, lim, dirs, step0, min_step
             ):
                 touched[k] = now
                 changed = True
@@ -332,8 +363,9 @@ def refine(problem: Problem, path: Path, max_passes: int = 8) -> Path:
     if len(p) <= 2:
         return path
     blocked, s, c, tol = problem.collision.arrays
-    clear, deep = tables(problem.collision)
-    n = _refine(p, blocked, clear, deep, s, c, tol, mode, problem.limits.as_array(), _DIRS, max_passes)
+    deep = tables(problem.collision)[1]
+    sat = sat_table(problem.collision)
+    n = _refine(p, blocked, sat, deep, s, c, tol, mode, problem.limits.as_array(), _DIRS, max_passes)
     out = Path(_without_repeats(p[:n]))
     # The compiled cost and `cost_s` round differently: keep the input unless it truly gained.
     return out if problem.cost_s(out) < problem.cost_s(path) else path

@@ -15,6 +15,7 @@ from planner.geometry.clearcells import (
     segment_clear,
     segment_deep,
     segment_valid_quick,
+    summed_area,
 )
 from planner.geometry.collision import Collision
 from worlds.catalog import load_world
@@ -36,6 +37,7 @@ def test_certificates_agree_with_the_kernel(clearance):
     col = Collision(grid, clearance)
     blocked, s, c, tol = col.arrays
     clear, deep = clear_cells(blocked, s, c, tol), deep_cells(blocked, s, c)
+    sat, none = summed_area(blocked), np.zeros((0, 0), dtype=np.int64)  # with and without the table
     rng = np.random.default_rng(3)
     w, h = grid.size_m
     a = rng.uniform(-0.1, 1.1, (1500, 2)) * (w, h)
@@ -58,7 +60,8 @@ def test_certificates_agree_with_the_kernel(clearance):
         if point_deep(deep, s, a[k, 0], a[k, 1]):
             assert not point_ok[k], k
             n_point += 1
-        assert segment_valid_quick(blocked, clear, deep, s, c, tol, *args) == valid[k]
+        assert segment_valid_quick(blocked, sat, clear, deep, s, c, tol, *args) == valid[k]
+        assert segment_valid_quick(blocked, none, clear, deep, s, c, tol, *args) == valid[k]
     if clearance > 0:
         assert n_clear > 50  # the certificate does fire
     if clearance >= s:
