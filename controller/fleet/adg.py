@@ -207,6 +207,22 @@ def fleet_robot_actions(paths: np.ndarray) -> tuple[RobotActions, ...]:
     )
 
 
+def _order(*keys: np.ndarray) -> np.ndarray:
+    """The order of `np.lexsort(keys[::-1])` (the first key primary), as one argsort of the keys
+    packed into one int64 when they fit (about 5x faster), else lexsort. Rows equal in every key
+    are equal rows, so any sort gives lexsort's sorted values."""
+    if not len(keys[0]):
+        return np.zeros(0, dtype=np.int64)
+    lows = [int(k.min()) for k in keys]
+    spans = [int(k.max()) - lo + 1 for k, lo in zip(keys, lows, strict=True)]
+    if math.prod(spans) >= 1 << 62:
+        return np.lexsort(keys[::-1])
+    packed = keys[0] - lows[0]
+    for k, lo, sp in zip(keys[1:], lows[1:], spans[1:], strict=True):
+        packed = packed * sp + (k - lo)
+    return np.argsort(packed)
+
+
 def build_adg(paths: np.ndarray, cell_size_m: float = 1.0) -> ActionGraph:
     """The ADG of a MAPF plan's `paths` (N, T + 1, 2): actions, dependencies, reduced."""
     paths = np.asarray(paths, dtype=np.int64)
@@ -221,7 +237,7 @@ def build_adg(paths: np.ndarray, cell_size_m: float = 1.0) -> ActionGraph:
     index = np.concatenate([np.arange(k, dtype=np.int64) for k in sizes]) if n else step
     span = int(cells[:, 1].max()) + 2 if len(cells) else 1
     cell = cells[:, 0] * span + cells[:, 1]
-    o = np.lexsort((index, robot, step, cell))
+    o = _order(cell, step, robot, index)
     cell, robot, index = cell[o], robot[o], index[o]
     pair = (cell[1:] == cell[:-1]) & (robot[1:] != robot[:-1])
     q, i = robot[:-1][pair], index[:-1][pair]
@@ -229,7 +245,7 @@ def build_adg(paths: np.ndarray, cell_size_m: float = 1.0) -> ActionGraph:
     before = int(pair.sum())
     # Transitive reduction per robot pair (r waits for q): by r's cell, q's latest event first,
     # an edge is implied by one into an earlier cell of r from a later event of q (Hönig et al.).
-    o = np.lexsort((-i, j, q, r))
+    o = _order(r, q, j, -i)
     r, q, i, j = r[o], q[o], i[o], j[o]
     big = int(i.max()) + 2 if len(i) else 1
     key = (r * n + q) * big + i  # groups (r, q) in increasing order, i within

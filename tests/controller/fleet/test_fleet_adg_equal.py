@@ -149,3 +149,20 @@ def test_kernel_equals_the_plain_reference(some_plans, tick):
             _same(fast.run(state), plain.run(state))
             checked += 1
     assert checked == 21
+
+
+def test_packed_order_is_lexsorts_order():
+    """build_adg's one-argsort order gives lexsort's sorted rows, also with repeated rows,
+    negative keys and keys too wide to pack (then it is lexsort itself)."""
+    from controller.fleet.adg import _order
+
+    rng = np.random.default_rng(3)
+    for wide in (False, True):
+        keys = [rng.integers(-5, 40, 500) for _ in range(4)]
+        if wide:
+            keys[0] = keys[0] * (1 << 50)
+        o = _order(*keys)
+        ref = np.lexsort(keys[::-1])
+        for k in keys:
+            assert (k[o] == k[ref]).all()
+    assert len(_order(np.zeros(0, dtype=np.int64))) == 0
