@@ -126,12 +126,14 @@ class Propagator:
         st_hold = np.array([s.hold for s in rs], dtype=np.int64)
         left = np.array([s.left for s in rs], dtype=np.int64)
         st_done = np.array([s.done_s for s in rs], dtype=np.float64)
-        arrival, enter, leave, holds, hold_s, waiting_on, events = propagate(
+        arrival, enter, leave, holds, hold_s, waiting_on, events, bad = propagate(
             float(state.now_s), self._geo, self.tick, self._lim, f.cell_off, f.run_off, f.run_a,
             f.run_b, f.run_turn, f.act_off, f.act_kind, f.act_run, f.dep_ptr, f.dep_q, f.dep_i,
             f.dnt_ptr, f.dnt_r, f.dnt_j, st_index, st_start, st_x0, st_target, st_hold, left,
-            st_done, f.max_items,
+            st_done,
         )
+        if bad:  # the lazy walk's merge would not be the sort of the items (propagate.py)
+            raise RuntimeError(f"{bad} crossing or check instants out of time order along a move")
         cuts = f.cell_off[1:-1]
         waiting = [(int(r), int(waiting_on[r])) for r in np.flatnonzero(waiting_on >= 0)]
         return Prediction(

@@ -162,7 +162,7 @@ def _swap(ht, hk, hs, hr, hm, a, b):
     hm[a], hm[b] = hm[b], hm[a]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _push(ht, hk, hs, hr, hm, size, t, kind, seq, r, m):
     k = size
     ht[k], hk[k], hs[k], hr[k], hm[k] = t, kind, seq, r, m
@@ -176,7 +176,7 @@ def _push(ht, hk, hs, hr, hm, size, t, kind, seq, r, m):
     return size + 1
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _pop(ht, hk, hs, hr, hm, size):
     """Move the least entry to index size - 1 (read it there); the new size."""
     last = size - 1
@@ -197,68 +197,174 @@ def _pop(ht, hk, hs, hr, hm, size):
 
 
 # -- the propagation ---------------------------------------------------------------------------
-@numba.njit(cache=True)
+# A robot's current move, per robot: pf[r] (floats) and pk[r] (ints), by these columns.
+T0, X0, TGT, NOW, CURVE, LT, CT, ET, QT = 0, 1, 2, 3, 4, 10, 11, 12, 13  # pf: CURVE .. CURVE + 5
+RA, RB, CLK, LCUR, CCUR, LM, CM, QK, QM, BAD = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9  # pk
+NEVER = 1 << 62  # zero_at of a cell not released yet
+
+
+@numba.njit(cache=True, inline="always")
+def _curve(pf, r):
+    return (pf[r, CURVE], pf[r, CURVE + 1], pf[r, CURVE + 2], pf[r, CURVE + 3], pf[r, CURVE + 4],
+            pf[r, CURVE + 5])
+
+
+@numba.njit(cache=True, inline="always")
+def _before(t1, k1, m1, t2, k2, m2):
+    """(t1, k1, m1) < (t2, k2, m2), as Python compares the tuples."""
+    return t1 < t2 or (t1 == t2 and (k1 < k2 or (k1 == k2 and m1 < m2)))
+
+
+@numba.njit(cache=True, inline="always")
+def _next_leave(r, pf, pk, geo):
+    """The move's next leave item (pf LT, pk LM; LM = -1: none left), walking its cells on from
+    the cursor: a leave of each cell not yet left whose exit point the move reaches."""
+    a, b = pk[r, RA], pk[r, RB]
+    c, rho = geo[0], geo[1]
+    t0, x0, target, now = pf[r, T0], pf[r, X0], pf[r, TGT], pf[r, NOW]
+    m = pk[r, LCUR]
+    while m < b:
+        xl = (m - a + 0.5) * c + rho
+        if not xl <= target + 1e-12:
+            break
+        t = t0 + sc_time_at(_curve(pf, r), xl - x0)
+        m += 1
+        if t >= now - 1e-12:
+            if t < pf[r, LT]:
+                pk[r, BAD] += 1  # (a crossing earlier than the cell's before it: cannot happen)
+            pk[r, LCUR], pk[r, LM], pf[r, LT] = m, m - 1, t
+            return
+    pk[r, LCUR], pk[r, LM] = m, -1
+
+
+@numba.njit(cache=True, inline="always")
+def _next_check(r, pf, pk, geo, tick, lim, cell_off, zero_at):
+    """The move's next check item (pf CT, pk CM; CM = -1: none left): the deviation instant of
+    each cell ahead, within the move, that was not released when the move was planned."""
+    a, b = pk[r, RA], pk[r, RB]
+    c, rho, margin = geo[0], geo[1], geo[2]
+    t0, x0, target, now = pf[r, T0], pf[r, X0], pf[r, TGT], pf[r, NOW]
+    base = cell_off[r]
+    m = pk[r, CCUR]
+    while m <= b:
+        xi = (m - a - 0.5) * c - rho
+        if xi > x0:
+            xs = xi - margin
+            if not xs < target - 1e-12:
+                break
+            if zero_at[base + m] >= pk[r, CLK]:  # not released at the plan's instant
+                short = sc_make(max(xs - x0, 0.0), lim[r, 0], lim[r, 1], lim[r, 2])
+                tc = t0 + sc_deviation(short, _curve(pf, r))
+                if tick > 0:
+                    tc = math.floor(tc / tick + 1e-9) * tick
+                t = max(tc, now)
+                if t < pf[r, CT]:
+                    pk[r, BAD] += 1  # (an earlier deviation for a farther stop: cannot happen)
+                pk[r, CCUR], pk[r, CM], pf[r, CT] = m + 1, m, t
+                return
+        m += 1
+    pk[r, CCUR], pk[r, CM] = m, -1
+
+
+@numba.njit(cache=True, inline="always")
+def _emit(r, pf, pk):
+    """The robot's next item (pf QT, pk QK, QM): the least of its end and the two streams'
+    heads, by (t, kind, cell). Each stream is in time order, so this merge is the sort of all
+    the move's items at once (the plain reference's)."""
+    t, k, m = pf[r, ET], END, -1
+    if pk[r, LM] >= 0 and _before(pf[r, LT], LEAVE, pk[r, LM], t, k, m):
+        t, k, m = pf[r, LT], LEAVE, pk[r, LM]
+    if pk[r, CM] >= 0 and _before(pf[r, CT], CHECK, pk[r, CM], t, k, m):
+        t, k, m = pf[r, CT], CHECK, pk[r, CM]
+    pf[r, QT], pk[r, QK], pk[r, QM] = t, k, m
+
+
+@numba.njit(cache=True, inline="always")
+def _free_leaves(r, pf, pk, geo, tick, cell_off, dnt_ptr, leave, left, ctr):
+    """Leaves of cells no robot waits for, while they are the robot's next item: done here,
+    off the heap (they release nobody, and only the robot's own items, which come after them,
+    read them). Counted as the events (the leave and its deferred release) they would be."""
+    while pk[r, QK] == LEAVE:
+        m = pk[r, QM]
+        g = cell_off[r] + m
+        if dnt_ptr[g] != dnt_ptr[g + 1]:
+            return
+        t = pf[r, QT]
+        leave[g] = t
+        left[r] = m + 1
+        ctr[2] += 1
+        if tick > 0 and math.ceil(t / tick - 1e-9) * tick > t:
+            ctr[2] += 1
+        _next_leave(r, pf, pk, geo)
+        _emit(r, pf, pk)
+
+
+@numba.njit(cache=True, inline="always")
 def _plan_drive(r, now, geo, tick, lim, cell_off, run_a, run_b, act_run, act_off, st_index,
-                st_start, st_x0, st_target, left, remaining, enter, it_t, it_k, it_m, it_n, it_pos):
+                st_start, st_x0, st_target, left, zero_at, ctr, lg, pf, pk):
+    """A new rest-to-rest move of the drive under way, from (st_start, st_x0) to st_target (nan:
+    the run's end), planned at `now`. Its items are walked lazily (`_next_leave`,
+    `_next_check`): a move cut short by a brake costs only the cells it reached. Its entry
+    times are written from the log `lg` at the end (`_write_enters`)."""
     ci = act_off[r] + st_index[r]
     ru = act_run[ci]
     a, b = run_a[ru], run_b[ru]
-    c, rho, margin = geo[0], geo[1], geo[2]
-    length = (b - a) * c
-    target = length if math.isnan(st_target[r]) else st_target[r]
-    v, am, jm = lim[r, 0], lim[r, 1], lim[r, 2]
-    x0 = st_x0[r]
-    t0 = st_start[r]
-    full = sc_make(target - x0, v, am, jm)
-    base = cell_off[r]
-    n = 0
-    for m in range(a, b + 1):
-        k = m - a
-        if m < b and m >= left[r]:
-            xl = (k + 0.5) * c + rho
-            if xl <= target + 1e-12:
-                it_t[r, n], it_k[r, n], it_m[r, n] = t0 + sc_time_at(full, xl - x0), LEAVE, m
-                n += 1
-        if m > a:
+    target = (b - a) * geo[0] if math.isnan(st_target[r]) else st_target[r]
+    x0, t0 = st_x0[r], st_start[r]
+    full = sc_make(target - x0, lim[r, 0], lim[r, 1], lim[r, 2])
+    pf[r, T0], pf[r, X0], pf[r, TGT], pf[r, NOW] = t0, x0, target, now
+    for q in range(6):
+        pf[r, CURVE + q] = full[q]
+    pf[r, LT], pf[r, CT], pf[r, ET] = -math.inf, -math.inf, t0 + sc_duration(full)
+    pk[r, RA], pk[r, RB], pk[r, CLK] = a, b, ctr[0]
+    pk[r, LCUR], pk[r, CCUR] = max(a, left[r]), a + 1
+    p = ctr[1]
+    lg[p, 0], lg[p, 1], lg[p, 2], lg[p, 3], lg[p, 4], lg[p, 5] = r, t0, x0, target, now, ru
+    ctr[1] = p + 1
+    _next_leave(r, pf, pk, geo)
+    _next_check(r, pf, pk, geo, tick, lim, cell_off, zero_at)
+    _emit(r, pf, pk)
+
+
+@numba.njit(cache=True)
+def _write_enters(lg, count, geo, lim, cell_off, run_a, run_b, enter):
+    """Each cell's entry time from the last move that was planned over it and entered it after
+    its plan's instant (the moves of the log, latest first; a move's entry times rise along
+    the run, so each stops at its first entry before its instant)."""
+    c, rho = geo[0], geo[1]
+    done = np.zeros(len(enter), dtype=np.bool_)
+    for p in range(count - 1, -1, -1):
+        r, ru = int(lg[p, 0]), int(lg[p, 5])
+        t0, x0, target, now = lg[p, 1], lg[p, 2], lg[p, 3], lg[p, 4]
+        a, b = run_a[ru], run_b[ru]
+        full = sc_make(target - x0, lim[r, 0], lim[r, 1], lim[r, 2])
+        # the last k in 1 .. b - a whose entry point (k - 1/2) c - rho is within the move
+        k = min(max(int(math.floor((target + 1e-12 + rho) / c + 0.5)), 0), b - a)
+        while k < b - a and (k + 0.5) * c - rho <= target + 1e-12:
+            k += 1
+        while k >= 1 and not (k - 0.5) * c - rho <= target + 1e-12:
+            k -= 1
+        g0 = cell_off[r] + a
+        while k >= 1:
             xi = (k - 0.5) * c - rho
-            if xi > x0 and xi <= target + 1e-12:
+            if not xi > x0:
+                break
+            if not done[g0 + k]:
                 te = t0 + sc_time_at(full, xi - x0)
-                if te >= now - 1e-12:
-                    enter[base + m] = te
-            xs = xi - margin
-            if xi > x0 and xs < target - 1e-12 and remaining[base + m] != 0:
-                short = sc_make(max(xs - x0, 0.0), v, am, jm)
-                tc = t0 + sc_deviation(short, full)
-                if tick > 0:
-                    tc = math.floor(tc / tick + 1e-9) * tick
-                it_t[r, n], it_k[r, n], it_m[r, n] = max(tc, now), CHECK, m
-                n += 1
-    it_t[r, n], it_k[r, n], it_m[r, n] = t0 + sc_duration(full), END, -1
-    n += 1
-    # insertion sort by (t, kind, cell), as Python sorts the tuples
-    for p in range(1, n):
-        tt, kk, mm = it_t[r, p], it_k[r, p], it_m[r, p]
-        q = p - 1
-        while q >= 0 and (it_t[r, q] > tt or (it_t[r, q] == tt and (
-                it_k[r, q] > kk or (it_k[r, q] == kk and it_m[r, q] > mm)))):
-            it_t[r, q + 1], it_k[r, q + 1], it_m[r, q + 1] = it_t[r, q], it_k[r, q], it_m[r, q]
-            q -= 1
-        it_t[r, q + 1], it_k[r, q + 1], it_m[r, q + 1] = tt, kk, mm
-    kept = 0
-    for p in range(n):
-        if it_t[r, p] >= now - 1e-12 or it_k[r, p] == END:
-            it_t[r, kept], it_k[r, kept], it_m[r, kept] = it_t[r, p], it_k[r, p], it_m[r, p]
-            kept += 1
-    it_n[r] = kept
-    it_pos[r] = 0
+                if te < now - 1e-12:
+                    break
+                enter[g0 + k] = te
+                done[g0 + k] = True
+            k -= 1
 
 
 @numba.njit(cache=True)
 def propagate(now0, geo, tick, lim, cell_off, run_off, run_a, run_b, run_turn, act_off, act_kind,
               act_run, dep_ptr, dep_q, dep_i, dnt_ptr, dnt_r, dnt_j, st_index, st_start, st_x0,
-              st_target, st_hold, left, st_done, max_items):
+              st_target, st_hold, left, st_done):
     """Propagate from the state arrays (changed in place); returns (arrival, enter, leave, holds,
-    hold_s, waiting_on, events). `lim[r]`: v, a, j, t_p, v_i, alpha, jerk_ang."""
+    hold_s, waiting_on, events, bad). `lim[r]`: v, a, j, t_p, v_i, alpha, jerk_ang; `bad`
+    counts items out of time order within a stream (0, or the result is not the sort's)."""
     n = len(cell_off) - 1
     total = cell_off[n]
     enter = np.full(total, np.nan)
@@ -268,12 +374,15 @@ def propagate(now0, geo, tick, lim, cell_off, run_off, run_a, run_b, run_turn, a
     hold_s = np.zeros(n)
     waiting_on = np.full(n, -1, dtype=np.int64)
     remaining = np.zeros(total, dtype=np.int64)
+    zero_at = np.full(total, -1, dtype=np.int64)  # when (ctr[0]) its count reached 0
     for g in range(total):
         cnt = 0
         for e in range(dep_ptr[g], dep_ptr[g + 1]):
             if left[dep_q[e]] <= dep_i[e]:
                 cnt += 1
         remaining[g] = cnt
+        if cnt:
+            zero_at[g] = NEVER
     cap = n + total + 1
     ht = np.empty(cap)
     hk = np.empty(cap, dtype=np.int64)
@@ -281,11 +390,10 @@ def propagate(now0, geo, tick, lim, cell_off, run_off, run_a, run_b, run_turn, a
     hr = np.empty(cap, dtype=np.int64)
     hm = np.empty(cap, dtype=np.int64)
     size = 0
-    it_t = np.empty((n, max_items))
-    it_k = np.empty((n, max_items), dtype=np.int64)
-    it_m = np.empty((n, max_items), dtype=np.int64)
-    it_n = np.zeros(n, dtype=np.int64)
-    it_pos = np.zeros(n, dtype=np.int64)
+    pf = np.zeros((n, 14))
+    pk = np.zeros((n, 10), dtype=np.int64)
+    ctr = np.zeros(3, dtype=np.int64)  # the release clock, the moves logged, events off the heap
+    lg = np.empty((4 * n + 64, 6))  # the moves planned: r, t0, x0, target, now, run
     seq = 0
     for r in range(n):
         nact = act_off[r + 1] - act_off[r]
@@ -304,46 +412,52 @@ def propagate(now0, geo, tick, lim, cell_off, run_off, run_a, run_b, run_turn, a
             st_x0[r], st_target[r] = st_target[r], math.nan
             st_hold[r] = -1
         _plan_action(r, now0, geo, tick, lim, cell_off, run_a, run_b, run_turn, act_off, act_kind,
-                     act_run, st_index, st_start, st_x0, st_target, left, remaining, enter,
-                     it_t, it_k, it_m, it_n, it_pos)
-        size = _push(ht, hk, hs, hr, hm, size, it_t[r, 0], it_k[r, 0], seq, r, -2)
+                     act_run, st_index, st_start, st_x0, st_target, left, zero_at, ctr, lg, pf, pk)
+        _free_leaves(r, pf, pk, geo, tick, cell_off, dnt_ptr, leave, left, ctr)
+        size = _push(ht, hk, hs, hr, hm, size, pf[r, QT], pk[r, QK], seq, r, -2)
         seq += 1
     events = 0
     while size > 0:
+        if ctr[1] + n + 2 > lg.shape[0]:  # room for the moves one event can plan
+            grown = np.empty((2 * lg.shape[0], 6))
+            grown[:ctr[1]] = lg[:ctr[1]]
+            lg = grown
         size = _pop(ht, hk, hs, hr, hm, size)
-        t, kind, r, m = ht[size], hk[size], hr[size], hm[size]
+        t, kind, r = ht[size], hk[size], hr[size]
         events += 1
         if kind == RELEASE:
-            g = cell_off[r] + m
+            g = cell_off[r] + hm[size]
             for e in range(dnt_ptr[g], dnt_ptr[g + 1]):
                 rr, j = dnt_r[e], dnt_j[e]
                 gj = cell_off[rr] + j
                 remaining[gj] -= 1
-                if remaining[gj] == 0 and waiting_on[rr] == j:
-                    size, seq = _resume(rr, t, size, seq, ht, hk, hs, hr, hm, geo, tick, lim,
-                                        cell_off, run_a, run_b, act_run, act_off, st_index,
-                                        st_start, st_x0, st_target, st_hold, left, remaining,
-                                        enter, it_t, it_k, it_m, it_n, it_pos, waiting_on, hold_s)
+                if remaining[gj] == 0:
+                    zero_at[gj] = ctr[0]
+                    ctr[0] += 1
+                    if waiting_on[rr] == j:
+                        size, seq = _resume(rr, t, size, seq, ht, hk, hs, hr, hm, geo, tick, lim,
+                                            cell_off, run_a, run_b, act_run, act_off, st_index,
+                                            st_start, st_x0, st_target, st_hold, left, zero_at, ctr,
+                                            lg, pf, pk, waiting_on, hold_s, leave, dnt_ptr)
             continue
         if kind == DECIDE:  # the tick at which the follower acts on an action's end
+            m = hm[size]
             if m == -3:  # a drive after a turn: planned with the releases seen by now
                 _plan_action(r, t, geo, tick, lim, cell_off, run_a, run_b, run_turn, act_off,
                              act_kind, act_run, st_index, st_start, st_x0, st_target, left,
-                             remaining, enter, it_t, it_k, it_m, it_n, it_pos)
+                             zero_at, ctr, lg, pf, pk)
             elif remaining[cell_off[r] + m] > 0:  # at the stop, still not released: hold
                 waiting_on[r] = m
                 continue
             else:  # released by the tick it stopped at: on from the stop, as if at once
                 st_x0[r], st_target[r], st_hold[r] = st_target[r], math.nan, -1
                 _plan_drive(r, t, geo, tick, lim, cell_off, run_a, run_b, act_run, act_off,
-                            st_index, st_start, st_x0, st_target, left, remaining, enter,
-                            it_t, it_k, it_m, it_n, it_pos)
-            size = _push(ht, hk, hs, hr, hm, size, it_t[r, 0], it_k[r, 0], seq, r, -2)
+                            st_index, st_start, st_x0, st_target, left, zero_at, ctr, lg, pf, pk)
+            _free_leaves(r, pf, pk, geo, tick, cell_off, dnt_ptr, leave, left, ctr)
+            size = _push(ht, hk, hs, hr, hm, size, pf[r, QT], pk[r, QK], seq, r, -2)
             seq += 1
             continue
-        pos = it_pos[r]
-        m = it_m[r, pos]
-        it_pos[r] = pos + 1
+        m = pk[r, QM]
         base = cell_off[r]
         if kind == LEAVE:
             leave[base + m] = t
@@ -361,28 +475,30 @@ def propagate(now0, geo, tick, lim, cell_off, run_off, run_a, run_b, run_turn, a
                     rr, j = dnt_r[e], dnt_j[e]
                     gj = cell_off[rr] + j
                     remaining[gj] -= 1
-                    if remaining[gj] == 0 and waiting_on[rr] == j:
-                        size, seq = _resume(rr, t, size, seq, ht, hk, hs, hr, hm, geo, tick, lim,
-                                            cell_off, run_a, run_b, act_run, act_off, st_index,
-                                            st_start, st_x0, st_target, st_hold, left, remaining,
-                                            enter, it_t, it_k, it_m, it_n, it_pos, waiting_on,
-                                            hold_s)
+                    if remaining[gj] == 0:
+                        zero_at[gj] = ctr[0]
+                        ctr[0] += 1
+                        if waiting_on[rr] == j:
+                            size, seq = _resume(rr, t, size, seq, ht, hk, hs, hr, hm, geo, tick, lim,
+                                                cell_off, run_a, run_b, act_run, act_off, st_index,
+                                                st_start, st_x0, st_target, st_hold, left, zero_at, ctr,
+                                                lg, pf, pk, waiting_on, hold_s, leave, dnt_ptr)
+            _next_leave(r, pf, pk, geo)
         elif kind == CHECK:
             if remaining[base + m] > 0:  # not released: brake to the stop before cell m
-                ru = act_run[act_off[r] + st_index[r]]
-                st_target[r] = (m - run_a[ru] - 0.5) * geo[0] - geo[1] - geo[2]
+                st_target[r] = (m - pk[r, RA] - 0.5) * geo[0] - geo[1] - geo[2]
                 holds[r] += 1
                 _plan_drive(r, t, geo, tick, lim, cell_off, run_a, run_b, act_run, act_off,
-                            st_index, st_start, st_x0, st_target, left, remaining, enter,
-                            it_t, it_k, it_m, it_n, it_pos)
-                size = _push(ht, hk, hs, hr, hm, size, it_t[r, 0], it_k[r, 0], seq, r, -2)
+                            st_index, st_start, st_x0, st_target, left, zero_at, ctr, lg, pf, pk)
+                _free_leaves(r, pf, pk, geo, tick, cell_off, dnt_ptr, leave, left, ctr)
+                size = _push(ht, hk, hs, hr, hm, size, pf[r, QT], pk[r, QK], seq, r, -2)
                 seq += 1
                 continue
+            _next_check(r, pf, pk, geo, tick, lim, cell_off, zero_at)
         elif kind == END:
             ci = act_off[r] + st_index[r]
             if act_kind[ci] == DRIVE and not math.isnan(st_target[r]):
-                ru = act_run[ci]
-                a, b = run_a[ru], run_b[ru]
+                a, b = pk[r, RA], pk[r, RB]
                 hm_ = -1
                 for k in range(1, b - a + 1):
                     if abs((k - 0.5) * geo[0] - geo[1] - geo[2] - st_target[r]) < 1e-9:
@@ -400,8 +516,8 @@ def propagate(now0, geo, tick, lim, cell_off, run_off, run_a, run_b, run_turn, a
                 else:
                     size, seq = _resume(r, t, size, seq, ht, hk, hs, hr, hm, geo, tick, lim,
                                         cell_off, run_a, run_b, act_run, act_off, st_index,
-                                        st_start, st_x0, st_target, st_hold, left, remaining,
-                                        enter, it_t, it_k, it_m, it_n, it_pos, waiting_on, hold_s)
+                                        st_start, st_x0, st_target, st_hold, left, zero_at, ctr,
+                                        lg, pf, pk, waiting_on, hold_s, leave, dnt_ptr)
                 continue
             # the next action
             st_index[r] += 1
@@ -420,50 +536,52 @@ def propagate(now0, geo, tick, lim, cell_off, run_off, run_a, run_b, run_turn, a
                     seq += 1
                     continue
             _plan_action(r, t, geo, tick, lim, cell_off, run_a, run_b, run_turn, act_off, act_kind,
-                         act_run, st_index, st_start, st_x0, st_target, left, remaining, enter,
-                         it_t, it_k, it_m, it_n, it_pos)
-            size = _push(ht, hk, hs, hr, hm, size, it_t[r, 0], it_k[r, 0], seq, r, -2)
+                         act_run, st_index, st_start, st_x0, st_target, left, zero_at, ctr, lg,
+                         pf, pk)
+            _free_leaves(r, pf, pk, geo, tick, cell_off, dnt_ptr, leave, left, ctr)
+            size = _push(ht, hk, hs, hr, hm, size, pf[r, QT], pk[r, QK], seq, r, -2)
             seq += 1
             continue
-        if it_pos[r] < it_n[r]:
-            p = it_pos[r]
-            size = _push(ht, hk, hs, hr, hm, size, it_t[r, p], it_k[r, p], seq, r, -2)
-            seq += 1
-    return arrival, enter, leave, holds, hold_s, waiting_on, events
+        _emit(r, pf, pk)  # after a leave or a check passed: the robot's next item
+        _free_leaves(r, pf, pk, geo, tick, cell_off, dnt_ptr, leave, left, ctr)
+        size = _push(ht, hk, hs, hr, hm, size, pf[r, QT], pk[r, QK], seq, r, -2)
+        seq += 1
+    _write_enters(lg, ctr[1], geo, lim, cell_off, run_a, run_b, enter)
+    return (arrival, enter, leave, holds, hold_s, waiting_on, events + ctr[2],
+            int(pk[:, BAD].sum()))
 
 
 @numba.njit(cache=True)
 def _plan_action(r, now, geo, tick, lim, cell_off, run_a, run_b, run_turn, act_off, act_kind,
-                 act_run, st_index, st_start, st_x0, st_target, left, remaining, enter,
-                 it_t, it_k, it_m, it_n, it_pos):
+                 act_run, st_index, st_start, st_x0, st_target, left, zero_at, ctr, lg, pf, pk):
     ci = act_off[r] + st_index[r]
     kind = act_kind[ci]
     if kind == DRIVE:
         _plan_drive(r, now, geo, tick, lim, cell_off, run_a, run_b, act_run, act_off, st_index,
-                    st_start, st_x0, st_target, left, remaining, enter, it_t, it_k, it_m, it_n,
-                    it_pos)
+                    st_start, st_x0, st_target, left, zero_at, ctr, lg, pf, pk)
         return
     if kind == PAUSE:
         dur = max(lim[r, 3] - st_x0[r], 0.0)
     else:
         angle = abs(run_turn[act_run[ci]]) - st_x0[r]
         dur = sc_duration(sc_make(max(angle, 0.0), lim[r, 4], lim[r, 5], lim[r, 6]))
-    it_t[r, 0], it_k[r, 0], it_m[r, 0] = st_start[r] + dur, END, -1
-    it_n[r] = 1
-    it_pos[r] = 0
+    pk[r, LM], pk[r, CM] = -1, -1
+    pf[r, ET] = pf[r, QT] = st_start[r] + dur
+    pk[r, QK], pk[r, QM] = END, -1
 
 
 @numba.njit(cache=True)
 def _resume(r, t, size, seq, ht, hk, hs, hr, hm, geo, tick, lim, cell_off, run_a, run_b, act_run,
-            act_off, st_index, st_start, st_x0, st_target, st_hold, left, remaining, enter,
-            it_t, it_k, it_m, it_n, it_pos, waiting_on, hold_s):
+            act_off, st_index, st_start, st_x0, st_target, st_hold, left, zero_at, ctr, lg, pf, pk,
+            waiting_on, hold_s, leave, dnt_ptr):
     """A held robot's cell is released: on from the stop, now."""
     hold_s[r] += t - st_start[r]
     st_start[r], st_x0[r], st_target[r], st_hold[r] = t, st_target[r], math.nan, -1
     waiting_on[r] = -1
     _plan_drive(r, t, geo, tick, lim, cell_off, run_a, run_b, act_run, act_off, st_index,
-                st_start, st_x0, st_target, left, remaining, enter, it_t, it_k, it_m, it_n, it_pos)
-    size = _push(ht, hk, hs, hr, hm, size, it_t[r, 0], it_k[r, 0], seq, r, -2)
+                st_start, st_x0, st_target, left, zero_at, ctr, lg, pf, pk)
+    _free_leaves(r, pf, pk, geo, tick, cell_off, dnt_ptr, leave, left, ctr)
+    size = _push(ht, hk, hs, hr, hm, size, pf[r, QT], pk[r, QK], seq, r, -2)
     return size, seq + 1
 
 
@@ -485,7 +603,6 @@ class FlatGraph:
     dnt_ptr: np.ndarray  # per global cell: the (r, j) its leave may release, in the ADG's order
     dnt_r: np.ndarray
     dnt_j: np.ndarray
-    max_items: int
 
 
 def flatten(adg: ActionGraph) -> FlatGraph:
@@ -543,12 +660,11 @@ def flatten(adg: ActionGraph) -> FlatGraph:
     o2 = np.argsort(g_from, kind="stable")
     dnt_ptr = np.zeros(cell_off[-1] + 1, dtype=np.int64)
     np.cumsum(np.bincount(g_from, minlength=cell_off[-1]), out=dnt_ptr[1:])
-    longest = int((run_b - run_a).max()) + 1 if len(run_a) else 1
     flat = FlatGraph(
         cell_off, run_off, run_a, run_b, run_turn,
         np.array(act_off, dtype=np.int64), np.array(kinds, dtype=np.int64),
         np.array(act_run, dtype=np.int64),
-        dep_ptr, q[o], i[o], dnt_ptr, r[o2], j[o2], 2 * longest + 2,
+        dep_ptr, q[o], i[o], dnt_ptr, r[o2], j[o2],
     )
     adg.__dict__["_flat"] = flat
     return flat
