@@ -8,7 +8,13 @@ reference in tests/controller/fleet/predict_reference.py; equal to 1e-9 s on ran
   dependents (r, j) a leave of it may release, in the ADG's order;
 - a binary heap of (t, kind, seq, robot, cell), ordered by (t, kind, seq) like the tuples of
   `heapq` (seq is unique);
-- per robot the items of its current action (t, kind, cell), sorted as the tuples were.
+- per robot the items of its current move, walked lazily: its leaves and its checks are each
+  in time order along the run, so the next item is the least of the two streams' heads and the
+  move's end (the order the reference gets by sorting them all). A move cut short by a brake
+  costs only the cells it reached; entry times (no events) are written once at the end from a
+  log of the moves, each cell from the last move planned over it;
+- leaves of cells no robot waits for are done when they become the robot's next item, off the
+  heap, and counted as the events they were (the leave and its deferred release).
 
 The S-curve of `scurve.py` is repeated here as njit functions on (tj, ta, tv, a, v) (same
 closed forms, same operations); `controller.fleet.scurve` stays the one the followers use.
