@@ -165,3 +165,16 @@ def test_a_library_caller_never_builds_it_loads_or_runs_the_jit(tmp_path):
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.strip() == "True" and list(tmp_path.iterdir()) == []
+
+
+def test_every_manifest_entry_has_its_kernels_number_of_arguments():
+    # a kernel whose signature changed without `python scripts/aot_manifest.py` would fail the
+    # ahead-of-time build on every user's first run (and fall back to the jit): caught here
+    import inspect
+
+    import scripts.aot_manifest as gen
+
+    gen.kernel_modules()  # imports every kernel module, filling the registry
+    for e in aot.read_manifest()["kernels"]:
+        params = inspect.signature(jit.REGISTRY[e["kernel"]].py_func).parameters
+        assert len(e["args"]) == len(params), e["kernel"]
