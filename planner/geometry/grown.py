@@ -308,7 +308,7 @@ def moves_table(col: Collision, moves: np.ndarray, check: bool) -> tuple[np.ndar
     """
     moves = np.ascontiguousarray(moves, dtype=np.int64)
     bpad, dist, pad, *rest = _prepare(col, moves, check)
-    ok, _, calls = _fill_moves(bpad, dist, pad, moves, check, *rest)
+    ok, _, calls = _fill_moves(bpad, dist, pad, moves, check, *rest, False)
     return ok, calls
 
 

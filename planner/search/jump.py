@@ -167,10 +167,10 @@ def _search(mask, start, goal):
             ):
                 child += 1
             if hf[child] < hf[i] or (hf[child] == hf[i] and hg[child] > hg[i]):
-                for arr in (hf, hg):
-                    arr[i], arr[child] = arr[child], arr[i]
-                for arr in (hv, hm, ha, hb):
-                    arr[i], arr[child] = arr[child], arr[i]
+                for fa in (hf, hg):
+                    fa[i], fa[child] = fa[child], fa[i]
+                for ia in (hv, hm, ha, hb):
+                    ia[i], ia[child] = ia[child], ia[i]
                 i = child
             else:
                 break
@@ -243,10 +243,10 @@ def _search(mask, start, goal):
             while j > 0:  # sift up
                 p = (j - 1) // 2
                 if hf[j] < hf[p] or (hf[j] == hf[p] and hg[j] > hg[p]):
-                    for arr in (hf, hg):
-                        arr[j], arr[p] = arr[p], arr[j]
-                    for arr in (hv, hm, ha, hb):
-                        arr[j], arr[p] = arr[p], arr[j]
+                    for fa in (hf, hg):
+                        fa[j], fa[p] = fa[p], fa[j]
+                    for ia in (hv, hm, ha, hb):
+                        ia[j], ia[p] = ia[p], ia[j]
                     j = p
                 else:
                     break
