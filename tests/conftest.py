@@ -63,8 +63,10 @@ def pytest_sessionstart(session) -> None:
     os.environ.setdefault("APSO_AOT_BUILD", "core")
     if hasattr(session.config, "workerinput"):  # an xdist worker: the controller did it
         return
-    from planner.base import solve
     from planner.geometry import aot
+
+    aot.allow_build()  # before anything calls a kernel (loading map1 does)
+    from planner.base import solve
     from planner.mapf.solvers import warm_up as warm_up_mapf
     from planner.problem import Problem
     from planner.registry import algorithm_names, make_planner
@@ -73,8 +75,7 @@ def pytest_sessionstart(session) -> None:
 
     world = load_world("map1")
     problem = Problem.from_cells(world.grid, world.start_cell, world.goal_cell, 0.25)
-    aot.allow_build()  # the warm-up builds the core module if missing; tests only load it
-    try:
+    try:  # the warm-up builds the core module if missing; tests only load it
         for name in algorithm_names():
             if name not in ("rrt", "birrt", "prm"):  # OMPL: no numba kernels
                 solve(make_planner(name), problem, np.random.default_rng(0))

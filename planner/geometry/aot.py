@@ -44,11 +44,22 @@ _messages: list[str] = []  # what the loader said (tests read it)
 _build_allowed = False  # only a process that asked (the CLI) builds a missing module
 
 
+# Called when building is allowed: `planner.geometry.jit` forgets the empty tables its kernels
+# cached while it was not (a kernel called before `allow_build()` would otherwise stay on the jit).
+_reset_listeners: list[Callable[[], None]] = []
+
+
 def allow_build(allowed: bool = True) -> None:
     """Let this process build a missing module (the `apso` CLI does; a library caller, a Ray
-    worker or a benchmark only loads what is there and otherwise runs on the jit)."""
+    worker or a benchmark only loads what is there and otherwise runs on the jit). Groups that
+    found no module before are looked up again at their next call."""
     global _build_allowed
     _build_allowed = allowed
+    if allowed:
+        for group in [g for g, t in _tables.items() if not t]:
+            del _tables[group]
+        for reset in _reset_listeners:
+            reset()
 
 
 def table(kernel: str, on_build: Callable[[], None] = lambda: None) -> dict:

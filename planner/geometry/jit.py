@@ -124,6 +124,13 @@ class Kernel:
         return getattr(self.dispatcher(), attr)
 
 
+def _forget_empty_tables() -> None:
+    """Kernels that found no ahead-of-time code look again at their next call (`aot.allow_build`)."""
+    for k in REGISTRY.values():
+        if k._aot is not None and not k._aot:
+            k._aot = None
+
+
 def njit(fn: Callable | None = None, **options) -> Kernel | Callable[[Callable], Kernel]:
     """`numba.njit` that imports nothing: `@njit(cache=True)` or `@njit` (see the module docstring)."""
 
@@ -152,6 +159,8 @@ def _aot_table(name: str) -> dict:
         return {}
     from planner.geometry import aot
 
+    if _forget_empty_tables not in aot._reset_listeners:
+        aot._reset_listeners.append(_forget_empty_tables)
     return aot.table(name, on_build=_announce)
 
 
