@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from contextlib import contextmanager
@@ -43,6 +44,8 @@ def aot_kernels() -> dict[str, dict]:
     manifest = aot.read_manifest()
     tables = {e["kernel"]: aot.table(e["kernel"]) for e in manifest["kernels"] if e["group"] == "core"}
     if not any(tables.values()):
+        if shutil.which("cc") is None and shutil.which("gcc") is None:
+            pytest.skip("no C compiler: the ahead-of-time module cannot be built (the jit runs)")
         pytest.fail(f"the ahead-of-time module did not load: {aot._messages}")
     return tables
 
