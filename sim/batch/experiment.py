@@ -18,12 +18,10 @@ one worker runs in this process) or Ray (`executor="ray"`, an optional extra); b
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import math
 import os
-import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -31,19 +29,8 @@ from typing import TYPE_CHECKING
 
 from sim.batch.bounds import MAX_RUNS, MAX_SEEDS  # noqa: F401 (re-exported)
 from sim.batch.cases import Case, Endpoints, load_case_world, resolve_cases
-from sim.batch.results_file import (
-    ROW_KEY,
-    Appender,
-    ResultsLock,
-    encode_row,
-    read_rows,
-    repair_tail,
-    results_path,
-    row_key,
-    scan,
-    unique_rows,
-    warn_malformed,
-)
+from sim.batch.driver import LOCAL_WORKERS_PER_CPU, BatchKind, drive  # noqa: F401 (re-exported)
+from sim.batch.results_file import ROW_KEY, read_rows, row_key, scan, unique_rows
 from sim.batch.task import (
     Outcome,
     Settings,
@@ -55,7 +42,6 @@ from sim.batch.task import (
     run_task_line,
     warm_up,
 )
-from sim.batch.task_failure import TaskFailure
 
 if TYPE_CHECKING:
     from planner.motion import RobotLimits
@@ -67,8 +53,6 @@ __all__ = [
 ]
 
 log = logging.getLogger("sim.experiment")
-
-LOCAL_WORKERS_PER_CPU = 4  # local pool processes per CPU at most
 
 
 @dataclass(frozen=True)
@@ -196,35 +180,6 @@ def _samples(tasks: Sequence[Task]) -> list[Task]:
     return list(first.values())
 
 
-def _local(
-    tasks: list[Task], workers: int, start: str, close_in_child: Sequence[int]
-) -> Iterator[tuple[bytes, Outcome]]:
-    from sim.batch.local_pool import run_pool
-
-    if workers == 1:
-        warm_up(_samples(tasks))
-        for t in tasks:
-            yield run_task_line(t)
-        return
-    execute = tasks[0].settings.execute
-    chunk = 1 if execute else 16
-    yield from run_pool(
-        tasks, run_task_line, workers, initializer=warm_up, init_arg=_samples(tasks), chunksize=chunk,
-        depth=1 if execute else 2, start=start, close_in_child=close_in_child, label=_describe,
-    )
-
-
-def _ray(
-    tasks: list[Task], workers: int, address: str | None
-) -> Iterator[tuple[bytes, Outcome] | TaskFailure]:
-    """Rows from Ray (`sim.batch.ray.executor`): warm actors on every node, the package shipped; a
-    task that fails on a node comes back as a `TaskFailure`, not a row."""
-    from sim.batch.ray.executor import run_on_ray
-
-    for item in run_on_ray(tasks, run_task, workers, address):
-        yield item if isinstance(item, TaskFailure) else (encode_row(item), Outcome.of(item))
-
-
 def _same_point(a, b) -> bool:
     return all(abs(float(x) - float(y)) <= 1e-9 for x, y in zip(a, b, strict=True))
 
@@ -274,6 +229,15 @@ def check_compatible(out: Path, existing: list[dict], tasks: list[Task]) -> None
             )
 
 
+def _refuse_fleet_rows(out: Path, path: Path, found, tasks: list[Task]) -> None:
+    """A file of `apso fleet batch` rows is not resumed as an experiment."""
+    if found.malformed and not found.rows:
+        from sim.batch.fleet_task import validate_fleet_row
+
+        if scan(path, validate_fleet_row).rows:
+            raise ValueError(f"{out} holds apso fleet batch rows, not experiment rows: use another --out")
+
+
 def run_experiment(
     spec: ExperimentSpec,
     out: str | os.PathLike,
@@ -289,105 +253,29 @@ def run_experiment(
     raises `ResultsLocked`. `progress=True` shows a tqdm bar on stderr. `start_method`: how
     the local pool starts workers ("auto", "fork" or "spawn"; see `sim.batch.local_pool`).
     """
-    if executor not in ("local", "ray"):
-        raise ValueError(f"executor must be 'local' or 'ray', got {executor!r}")
-    workers = workers or os.cpu_count() or 1
-    if workers < 1:
-        raise ValueError(f"workers must be >= 1, got {workers}")
-    most = LOCAL_WORKERS_PER_CPU * (os.cpu_count() or 1)
-    if executor == "local" and workers > most:  # each one a process: beyond, only thrashing
-        raise ValueError(f"local workers must be <= {most} ({LOCAL_WORKERS_PER_CPU} per CPU), got {workers}")
-    out = Path(out)
-    results_path(out)  # a device, FIFO or directory is refused before anything is made
-    if spec.rrd_dir is not None and Path(spec.rrd_dir).exists() and not Path(spec.rrd_dir).is_dir():
-        raise ValueError(f"--rrd-dir {spec.rrd_dir!r} is not a directory")
-    t0 = time.perf_counter()
-    tasks = plan_tasks(spec)
-    failed = invalid = executed = execution_failed = 0
-    errors: list[tuple] = []
-    first_row_s = None
-    with ResultsLock(out) as lock:  # makes a missing parent folder; reads and appends lock.path
+    counts = dict.fromkeys(("failed", "invalid", "executed", "execution_failed"), 0)
+
+    def plan() -> list[Task]:
+        if spec.rrd_dir is not None and Path(spec.rrd_dir).exists() and not Path(spec.rrd_dir).is_dir():
+            raise ValueError(f"--rrd-dir {spec.rrd_dir!r} is not a directory")
+        return plan_tasks(spec)
+
+    def prepare() -> None:
         if spec.rrd_dir is not None:
             Path(spec.rrd_dir).mkdir(parents=True, exist_ok=True)
-        cut = repair_tail(lock.path)
-        if cut:
-            log.warning("%s: cut a last line of %d bytes without its newline (a write cut short)", out, cut)
-        found = scan(lock.path)
-        if found.malformed and not found.rows:
-            from sim.batch.fleet_task import validate_fleet_row
 
-            if scan(lock.path, validate_fleet_row).rows:
-                raise ValueError(f"{out} holds apso fleet batch rows, not experiment rows: use another --out")
-        warn_malformed(out, found)
-        check_compatible(out, found.rows, tasks)
-        done = {row_key(r) for r in found.rows}
-        todo = [t for t in tasks if t.key not in done]
-        used = min(workers, max(len(todo), 1))
-        if executor == "ray":
-            method = "ray"
-        else:
-            method = "in-process" if used == 1 else _resolve_start(start_method)
-        appender = Appender(lock.path)
-        bar = None
-        try:
-            if not todo:
-                rows = _nothing()
-            elif executor == "local":
-                rows = _local(todo, used, method, (lock.fileno(), appender.fileno()))
-            else:
-                rows = _ray(todo, workers, address)
-            with contextlib.closing(rows):
-                for item in rows:
-                    if progress and bar is None:  # after the first row: the pool has forked by now
-                        from tqdm import tqdm
+    def on_row(outcome: Outcome) -> None:
+        counts["failed"] += outcome.status != "ok"
+        counts["invalid"] += outcome.status == "ok" and not outcome.valid
+        if outcome.execution_status is not None:
+            counts["executed"] += 1
+            counts["execution_failed"] += outcome.execution_status != "ok"
 
-                        bar = tqdm(total=len(todo), desc="experiment", unit="run", dynamic_ncols=True)
-                    if isinstance(item, TaskFailure):  # one line on stderr; no row: a rerun retries it
-                        log.warning("%s", item.line())
-                        errors.append(item.key)
-                        if bar is not None:
-                            bar.update(1)
-                        continue
-                    line, outcome = item
-                    appender.write_line(line)
-                    if first_row_s is None:
-                        first_row_s = time.perf_counter() - t0
-                    failed += outcome.status != "ok"
-                    invalid += outcome.status == "ok" and not outcome.valid
-                    if outcome.execution_status is not None:
-                        executed += 1
-                        execution_failed += outcome.execution_status != "ok"
-                    if bar is not None:
-                        bar.update(1)
-        finally:
-            appender.close()
-            if bar is not None:
-                bar.close()
-    return ExperimentSummary(
-        out=str(out),
-        tasks=len(tasks),
-        already_done=len(tasks) - len(todo),
-        ran=len(todo),
-        failed=failed,
-        invalid=invalid,
-        executed=executed,
-        execution_failed=execution_failed,
-        malformed_lines=len(found.malformed),
-        wall_time_s=time.perf_counter() - t0,
-        executor=executor,
-        workers=workers,
-        start_method=method,
-        first_row_s=first_row_s,
-        errors=len(errors),
-        error_keys=tuple(errors),
+    kind = BatchKind(
+        desc="experiment", command="apso experiment", log=log, row_key=row_key, run_line=run_task_line,
+        run_row=run_task, outcome=Outcome.of, warm=warm_up, warm_arg=_samples, describe=_describe,
+        refuse=_refuse_fleet_rows, check=check_compatible, chunksize=1 if spec.execute else 16,
+        depth=1 if spec.execute else 2, bar_after_first_row=True,
     )
-
-
-def _nothing() -> Iterator[tuple[bytes, Outcome]]:
-    yield from ()
-
-
-def _resolve_start(requested: str) -> str:
-    from sim.batch.local_pool import start_method
-
-    return start_method(requested)
+    run = drive(kind, out, plan, on_row, executor, workers, address, progress, start_method, prepare)
+    return ExperimentSummary(**run.summary_fields(), **counts, first_row_s=run.first_row_s)

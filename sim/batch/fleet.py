@@ -19,17 +19,15 @@ another is refused, naming both. A results file of `apso experiment` rows is ref
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import math
 import os
 import re
-import time
 from collections import Counter
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from sim.batch.driver import BatchKind, drive
 from sim.batch.fleet_task import (
     MODELS,
     SOLVERS,
@@ -42,16 +40,7 @@ from sim.batch.fleet_task import (
     run_fleet_task_line,
     validate_fleet_row,
 )
-from sim.batch.results_file import (
-    Appender,
-    ResultsLock,
-    encode_row,
-    repair_tail,
-    results_path,
-    scan,
-    warn_malformed,
-)
-from sim.batch.task_failure import TaskFailure
+from sim.batch.results_file import Scan, scan
 
 log = logging.getLogger("sim.fleet_batch")
 
@@ -245,8 +234,9 @@ class FleetBatchSummary:
         return d
 
 
-def check_fleet_compatible(out: Path, path: Path, rows: list[dict], tasks: list[FleetTask]) -> None:
+def check_fleet_compatible(out: Path, path: Path, found: Scan, tasks: list[FleetTask]) -> None:
     """Refuse to resume `out` when its rows were made under other settings, or are not fleet rows."""
+    rows = found.rows
     if not rows and scan(path).rows:
         raise ValueError(f"{out} holds apso experiment rows, not fleet rows: use another --out")
     if not rows or not tasks:
@@ -279,88 +269,33 @@ def run_fleet_batch(
     """Run every task of `spec` whose key is not yet in `out`, appending one row per task.
 
     Everything is checked before `out` is created or locked; a second run on the same `out`
-    raises `ResultsLocked`. `progress=True` shows a tqdm bar on stderr."""
-    from sim.batch.experiment import LOCAL_WORKERS_PER_CPU
-
-    if executor not in ("local", "ray"):
-        raise ValueError(f"executor must be 'local' or 'ray', got {executor!r}")
-    workers = workers or os.cpu_count() or 1
-    if workers < 1:
-        raise ValueError(f"workers must be >= 1, got {workers}")
-    most = LOCAL_WORKERS_PER_CPU * (os.cpu_count() or 1)
-    if executor == "local" and workers > most:
-        raise ValueError(f"local workers must be <= {most} ({LOCAL_WORKERS_PER_CPU} per CPU), got {workers}")
-    out = Path(out)
-    results_path(out)  # a device, FIFO or directory is refused before anything is made
-    t0 = time.perf_counter()
-    tasks = plan_fleet_tasks(spec)
+    raises `ResultsLocked`. `progress=True` shows a tqdm bar on stderr (with the statuses so far)."""
     statuses: Counter = Counter()
-    errors: list[tuple] = []
-    with ResultsLock(out, COMMAND) as lock:
-        cut = repair_tail(lock.path)
-        if cut:
-            log.warning("%s: cut a last line of %d bytes without its newline (a write cut short)", out, cut)
-        found = scan(lock.path, validate_fleet_row)
-        check_fleet_compatible(out, lock.path, found.rows, tasks)
-        warn_malformed(out, found)
-        done = {fleet_row_key(r) for r in found.rows}
-        todo = [t for t in tasks if t.key not in done]
-        used = min(workers, max(len(todo), 1))
-        if executor == "ray":
-            method = "ray"
-        else:
-            from sim.batch.local_pool import start_method as resolve
 
-            method = "in-process" if used == 1 else resolve(start_method)
-        appender = Appender(lock.path)
-        bar = None
-        try:
-            if progress and todo:
-                from tqdm import tqdm
+    def on_row(status: str) -> None:
+        statuses[status] += 1
 
-                tqdm.monitor_interval = 0  # no monitor thread: the pool may still fork
-                bar = tqdm(total=len(todo), desc="fleet batch", unit="run", dynamic_ncols=True)
-            if not todo:
-                rows: Iterator = _nothing()
-            elif executor == "local":
-                rows = _local(todo, used, method, (lock.fileno(), appender.fileno()))
-            else:
-                rows = _ray(todo, workers, address)
-            with contextlib.closing(rows):
-                for item in rows:
-                    if isinstance(item, TaskFailure):
-                        log.warning("%s", item.line())
-                        errors.append(item.key)
-                    else:
-                        line, status = item
-                        appender.write_line(line)
-                        statuses[status] += 1
-                    if bar is not None:
-                        bar.update(1)
-                        bar.set_postfix_str(", ".join(f"{k} {v}" for k, v in sorted(statuses.items())))
-        finally:
-            appender.close()
-            if bar is not None:
-                bar.close()
+    kind = BatchKind(
+        desc="fleet batch", command=COMMAND, log=log, row_key=fleet_row_key, run_line=run_fleet_task_line,
+        run_row=run_fleet_task, outcome=_status, warm=_warm, warm_arg=_no_arg, describe=describe,
+        refuse=check_fleet_compatible, validate=validate_fleet_row,
+        postfix=lambda: ", ".join(f"{k} {v}" for k, v in sorted(statuses.items())),
+    )
+    run = drive(kind, out, lambda: plan_fleet_tasks(spec), on_row, executor, workers, address, progress,
+                start_method)
     return FleetBatchSummary(
-        out=str(out),
-        tasks=len(tasks),
-        already_done=len(tasks) - len(todo),
-        ran=len(todo),
+        **run.summary_fields(),
         statuses=dict(statuses),
         failed=sum(v for k, v in statuses.items() if k != "ok"),
-        malformed_lines=len(found.malformed),
-        wall_time_s=time.perf_counter() - t0,
-        executor=executor,
-        workers=workers,
-        start_method=method,
-        errors=len(errors),
-        error_keys=tuple(errors),
     )
 
 
-def _nothing() -> Iterator:
-    yield from ()
+def _status(row: dict) -> str:
+    return row["status"]
+
+
+def _no_arg(_tasks: list[FleetTask]) -> None:
+    return None
 
 
 def _warm(_arg) -> None:
@@ -368,39 +303,6 @@ def _warm(_arg) -> None:
     from planner.mapf.solvers import warm_up
 
     warm_up()
-
-
-def _local(tasks: list[FleetTask], workers: int, method: str, close_in_child) -> Iterator[tuple[bytes, str]]:
-    from sim.batch.local_pool import run_pool
-
-    if workers == 1:
-        _warm(None)
-        for t in tasks:
-            yield run_fleet_task_line(t)
-        return
-    yield from run_pool(
-        tasks,
-        run_fleet_task_line,
-        workers,
-        initializer=_warm,
-        init_arg=None,
-        chunksize=1,
-        depth=1,
-        start=method,
-        close_in_child=close_in_child,
-        label=describe,
-    )
-
-
-def _ray(
-    tasks: list[FleetTask], workers: int, address: str | None
-) -> Iterator[tuple[bytes, str] | TaskFailure]:
-    from sim.batch.ray.executor import run_on_ray
-
-    for item in run_on_ray(tasks, run_fleet_task, workers, address):
-        yield (
-            item if isinstance(item, TaskFailure) else (encode_row(item, validate_fleet_row), item["status"])
-        )
 
 
 __all__ = [
