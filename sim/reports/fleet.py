@@ -121,6 +121,15 @@ def _table(head: list[str], body: list[list[str]]) -> list[str]:
     return lines + ["| " + " | ".join(row) + " |" for row in body]
 
 
+def _group_table(groups: list[dict], head: list[str], cells) -> list[str]:
+    """A table of one line per group: its key (map, scenario type, delays, N), then `cells(g)`."""
+    return _table(
+        ["map", "scen", "delays", "N", *head],
+        [[g["map"], g["scen_type"], "/".join(str(d) for d in g["delays"]), str(g["agents"]), *cells(g)]
+         for g in groups],
+    )
+
+
 def _others(statuses: dict) -> str:
     rest = {k: v for k, v in statuses.items() if k != "ok"}
     return ", ".join(f"{k} {v}" for k, v in sorted(rest.items())) or "-"
@@ -140,12 +149,9 @@ def markdown(groups: list[dict], rows: list[dict], header: str = "", figure: str
         "",
     ]
     lines += ["## Safety", ""]
-    lines += _table(
+    lines += _group_table(
+        groups,
         [
-            "map",
-            "scen",
-            "delays",
-            "N",
             "runs",
             "ok",
             "contacts r-r / r-w",
@@ -153,20 +159,13 @@ def markdown(groups: list[dict], rows: list[dict], header: str = "", figure: str
             "release violations",
             "other statuses",
         ],
-        [
-            [
-                g["map"],
-                g["scen_type"],
-                "/".join(str(d) for d in g["delays"]),
-                str(g["agents"]),
-                str(g["runs"]),
-                str(g["ok"]),
-                f"{g['contacts_robot_robot']} / {g['contacts_robot_world']}",
-                str(g["deadlocks"]),
-                str(g["release_violations"]),
-                _others(g["statuses"]),
-            ]
-            for g in groups
+        lambda g: [
+            str(g["runs"]),
+            str(g["ok"]),
+            f"{g['contacts_robot_robot']} / {g['contacts_robot_world']}",
+            str(g["deadlocks"]),
+            str(g["release_violations"]),
+            _others(g["statuses"]),
         ],
     )
     lines += [
@@ -179,12 +178,9 @@ def markdown(groups: list[dict], rows: list[dict], header: str = "", figure: str
         "",
     ]
     naive_names = list(dict.fromkeys(n for g in groups for n in g["naive_error_pct_median"]))
-    lines += _table(
+    lines += _group_table(
+        groups,
         [
-            "map",
-            "scen",
-            "delays",
-            "N",
             "predicted [s]",
             "simulated [s]",
             "median / max \\|error\\| %",
@@ -196,24 +192,17 @@ def markdown(groups: list[dict], rows: list[dict], header: str = "", figure: str
             "RTF",
             "load",
         ],
-        [
-            [
-                g["map"],
-                g["scen_type"],
-                "/".join(str(d) for d in g["delays"]),
-                str(g["agents"]),
-                _f(g["predicted_makespan_s_median"]),
-                _f(g["simulated_makespan_s_median"]),
-                f"{_f(g['makespan_error_pct_median'], 3)} / {_f(g['makespan_error_pct_max'], 3)}",
-                _f(g["arrival_error_p95_s_max"], 3),
-                _f(g["reprediction_error_pct_max"], 3),
-                _f(g["wait_per_robot_s_median"]),
-                *[_f(g["naive_error_pct_median"].get(n), 1) for n in naive_names],
-                _f(g["wall_time_s_median"], 0),
-                _f(g["real_time_factor_median"]),
-                _f(g["load_avg_1min_median"], 1),
-            ]
-            for g in groups
+        lambda g: [
+            _f(g["predicted_makespan_s_median"]),
+            _f(g["simulated_makespan_s_median"]),
+            f"{_f(g['makespan_error_pct_median'], 3)} / {_f(g['makespan_error_pct_max'], 3)}",
+            _f(g["arrival_error_p95_s_max"], 3),
+            _f(g["reprediction_error_pct_max"], 3),
+            _f(g["wait_per_robot_s_median"]),
+            *[_f(g["naive_error_pct_median"].get(n), 1) for n in naive_names],
+            _f(g["wall_time_s_median"], 0),
+            _f(g["real_time_factor_median"]),
+            _f(g["load_avg_1min_median"], 1),
         ],
     )
     if figure:
