@@ -18,10 +18,9 @@ execution).
 from __future__ import annotations
 
 import argparse
-import logging
-import sys
 from pathlib import Path
 
+import sim.cli.batchargs as ba
 from planner.defaults import DEFAULT_CLEARANCE_M, OBJECTIVES
 from sim.batch.bounds import MAX_RUNS, MAX_SEEDS
 from sim.cli.args import (
@@ -33,26 +32,7 @@ from sim.cli.args import (
 )
 from sim.cli.types import acceleration_pair, cell, given, names, number, point
 
-
-class _StderrHandler(logging.Handler):
-    """Warnings of the runner and the results reader as 'apso experiment: warning: ...' lines
-    on the stderr of the moment (a test may swap sys.stderr); `command` names who warns."""
-
-    command = "apso experiment"
-
-    def emit(self, record: logging.LogRecord) -> None:
-        print(f"{self.command}: warning: {record.getMessage()}", file=sys.stderr)
-
-
-def _log_to_stderr(command: str = "apso experiment") -> None:
-    logger = logging.getLogger("sim")
-    handler = next((h for h in logger.handlers if isinstance(h, _StderrHandler)), None)
-    if handler is None:
-        handler = _StderrHandler(logging.WARNING)
-        logger.addHandler(handler)
-    handler.command = command
-    if logger.level == logging.NOTSET or logger.level > logging.WARNING:
-        logger.setLevel(logging.WARNING)
+COMMAND = "apso experiment"
 
 
 def rows_slice(text: str) -> tuple[int | None, int | None]:
@@ -71,11 +51,6 @@ def rows_slice(text: str) -> tuple[int | None, int | None]:
 
 # 'A_MAX,ALPHA_MAX': linear [m/s^2] and angular [rad/s^2] acceleration limits, within bounds.
 limits_pair = acceleration_pair("--limits")
-
-
-def _default_report_dir(results: str) -> Path:
-    p = Path(results)
-    return p.with_name(p.stem + "_report")
 
 
 def _execution_summary(results: str) -> dict | None:
@@ -124,23 +99,15 @@ def _spec(args: argparse.Namespace):
 def experiment(args: argparse.Namespace) -> dict:
     from sim.batch.experiment import run_experiment
 
-    _log_to_stderr()
+    ba.log_to_stderr(COMMAND)
     if args.mode == "report":
-        results = args.results or args.out
-        if not results:
-            raise ValueError("apso experiment report needs a results FILE")
-        outdir = args.report or _default_report_dir(results)
+        results, outdir = ba.report_mode(args, COMMAND)
         report = _report(results, outdir, not args.no_figures)
         return {"results": str(results), "report_dir": str(outdir), **report}
-    if args.results:
-        raise ValueError(f"unexpected argument {args.results!r} (did you mean `experiment report FILE`?)")
-    if args.report and Path(args.report).exists() and not Path(args.report).is_dir():
-        raise ValueError(f"--report {args.report!r} is not a directory")  # before the batch runs
-    missing = [f for f in ("algorithms", "out") if getattr(args, f) is None]
-    if args.worlds is None and args.scen is None:
-        missing.insert(0, "worlds")
-    if missing:
-        raise ValueError("apso experiment needs " + ", ".join(f"--{m}" for m in missing))
+    ba.refuse_results_in_run_mode(args, "experiment report FILE")
+    ba.refuse_report_file(args)
+    needs = ("algorithms", "out") if args.scen is not None else ("worlds", "algorithms", "out")
+    ba.require(args, COMMAND, needs)  # a --scen file may name the map itself
     import time
 
     from sim.provenance import provenance, record_provenance
@@ -164,16 +131,10 @@ def experiment(args: argparse.Namespace) -> dict:
         record_provenance(args.out, prov, runs_added=summary.ran, wall_time_s=time.perf_counter() - t0)
     result = {"experiment": summary.to_dict()}
     if args.report is not None:
-        outdir = args.report or _default_report_dir(args.out)
+        outdir = args.report or ba.default_report_dir(args.out)
         result["report_dir"] = str(outdir)
         result.update(_report(args.out, outdir, not args.no_figures))
-    if summary.errors:
-        from sim.cli.output import CommandFailed
-
-        raise CommandFailed(
-            result, 1, f"error: {summary.errors} task(s) failed on a node and have no row; rerun "
-            "the same command to retry them"
-        )
+    ba.fail_on_errors(result, summary.errors)
     return result
 
 
@@ -186,8 +147,7 @@ def human(result: dict) -> str:
             f"in {e['wall_time_s']:.1f} s on {e['workers']} {e['executor']} workers, {e['start_method']}); "
             f"{e['failed']} found no path, {e['invalid']} invalid"
             + (f"; {e['executed']} executed, {e['execution_failed']} of them failed" if e["executed"] else "")
-            + (f"; {e['malformed_lines']} malformed lines skipped" if e["malformed_lines"] else "")
-            + (f"; {e['errors']} failed on a node (no row: a rerun retries them)" if e.get("errors") else "")
+            + ba.summary_tail(e)
         )
     if "report" in result:
         rep = result["report"]
@@ -217,8 +177,8 @@ def human(result: dict) -> str:
         lines.append(f"report written to {where}/: {files}" if where else f"report: {files}")
     elif "experiment" in result:
         out = result["experiment"]["out"]
-        lines.append(f"tables and figures: apso experiment report {out} (writes {_default_report_dir(out)}/; "
-                     "or add --report [DIR])")
+        lines.append(f"tables and figures: apso experiment report {out} (writes "
+                     f"{ba.default_report_dir(out)}/; or add --report [DIR])")
     return "\n".join(lines)
 
 
@@ -231,14 +191,7 @@ def register(sub) -> None:
         "FILE (the real file: a symlink to it meets the same lock) while it writes: a second run on "
         "it is refused. FILE must be a regular file or a new name (not a device, FIFO or directory).",
     )
-    p.add_argument(
-        "mode",
-        nargs="?",
-        choices=("run", "report"),
-        default="run",
-        help="run the batch (default) or only report a results file",
-    )
-    p.add_argument("results", nargs="?", type=given("FILE"), help="results file (report mode)")
+    ba.add_mode_arguments(p)
     p.add_argument("--worlds", type=names, metavar="A,B",
                    help="worlds, comma-separated: shipped names or MovingAI .map / ROS .yaml files")
     p.add_argument("--algorithms", type=names, metavar="A,B", help="algorithms, comma-separated")
@@ -250,8 +203,7 @@ def register(sub) -> None:
         help=f"seeds 0..N-1, N at most {MAX_SEEDS} (default 20); a batch (cases x algorithms x seeds) "
         f"holds at most {MAX_RUNS:,} runs",
     )
-    p.add_argument("--out", metavar="FILE", type=given("--out"),
-                   help="results file (JSON Lines), appended to")
+    ba.add_out_argument(p)
     for flag in ("start", "goal"):
         p.add_argument(f"--{flag}", type=cell(f"--{flag}"), metavar="i,j",
                        help=f"{flag} cell of every world, 1-indexed (default: a shipped world's own; a "
@@ -281,20 +233,10 @@ def register(sub) -> None:
     p.add_argument("--limits", type=limits_pair, metavar="A_MAX,ALPHA_MAX",
                    help="robot acceleration limits, m/s^2 and rad/s^2 (jerks scale with them; default "
                    "1.5,6.283; at least 1e-3 of those)")
-    p.add_argument(
-        "--executor", choices=("local", "ray"), default="local", help="local process pool (default) or Ray"
+    ba.add_executor_arguments(
+        p, workers="workers", start_method="how local workers start: fork this warmed-up process (auto, "
+        "on Linux) or spawn fresh ones",
     )
-    p.add_argument("--address", metavar="ADDR", type=given("--address"),
-                   help="Ray cluster address (default: start a local Ray)")
-    p.add_argument(
-        "--workers",
-        type=number("workers", int, at_least=1),
-        metavar="N",
-        help="parallel workers (default: CPU count; 1 runs in this process; local: at most 4 per CPU)",
-    )
-    p.add_argument("--start-method", choices=("auto", "fork", "spawn"), default="auto",
-                   help="how local workers start: fork this warmed-up process (auto, on Linux) or spawn "
-                   "fresh ones")
     add_robot_argument(p)
     p.add_argument(
         "--clearance",
@@ -304,10 +246,9 @@ def register(sub) -> None:
         help="robot radius + margin in metres (default: the robot profile's footprint + margin, "
         f"{DEFAULT_CLEARANCE_M} for the default robot)",
     )
-    p.add_argument("--report", metavar="DIR", nargs="?", const="",
-                   help="write the report (Markdown, CSV, PNG) to DIR; without DIR (and for `experiment "
-                   "report FILE`) to FILE's stem + _report beside it (runs/b.jsonl -> runs/b_report/)")
-    p.add_argument("--no-figures", action="store_true", help="report without PNG figures")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    ba.add_output_arguments(
+        p, report="write the report (Markdown, CSV, PNG) to DIR; without DIR (and for `experiment report "
+        "FILE`) to FILE's stem + _report beside it (runs/b.jsonl -> runs/b_report/)",
+        figures="report without PNG figures",
+    )
     p.set_defaults(func=experiment, human=human)

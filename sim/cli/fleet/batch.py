@@ -20,7 +20,10 @@ import argparse
 import signal
 from pathlib import Path
 
-from sim.cli.types import given, names, number
+import sim.cli.batchargs as ba
+from sim.cli.types import names, number
+
+COMMAND = "apso fleet batch"
 
 EPILOG = """\
 rows and keys:
@@ -119,11 +122,6 @@ def _load() -> str | None:
         return None
 
 
-def _default_report_dir(results: str) -> Path:
-    p = Path(results)
-    return p.with_name(p.stem + "_report")
-
-
 def _report(results: str, outdir, figures: bool) -> dict:
     from sim.reports.fleet import build_fleet_report
 
@@ -162,22 +160,13 @@ def _spec(args: argparse.Namespace):
 
 
 def batch_command(args: argparse.Namespace) -> dict:
-    from sim.cli.experiment import _log_to_stderr
-
-    _log_to_stderr("apso fleet batch")
+    ba.log_to_stderr(COMMAND)
     if args.mode == "report":
-        results = args.results or args.out
-        if not results:
-            raise ValueError("apso fleet batch report needs a results FILE")
-        outdir = args.report or _default_report_dir(results)
+        results, outdir = ba.report_mode(args, COMMAND)
         return {"results": str(results), **_report(results, outdir, not args.no_figures)}
-    if args.results:
-        raise ValueError(f"unexpected argument {args.results!r} (did you mean `fleet batch report FILE`?)")
-    missing = [f for f in ("maps", "out") if getattr(args, f) is None]
-    if missing:
-        raise ValueError("apso fleet batch needs " + ", ".join(f"--{m}" for m in missing))
-    if args.report and Path(args.report).exists() and not Path(args.report).is_dir():
-        raise ValueError(f"--report {args.report!r} is not a directory")  # before the batch runs
+    ba.refuse_results_in_run_mode(args, "fleet batch report FILE")
+    ba.require(args, COMMAND, ("maps", "out"))
+    ba.refuse_report_file(args)
     import time
 
     from sim.batch.fleet import run_fleet_batch
@@ -186,7 +175,7 @@ def batch_command(args: argparse.Namespace) -> dict:
     spec = _spec(args)
     # taken before any row is written, so this run's own output cannot make the tree dirty
     prov = provenance(
-        command="apso fleet batch",
+        command=COMMAND,
         maps=args.maps,
         scens=args.scens,
         agents=list(args.agents),
@@ -222,16 +211,8 @@ def batch_command(args: argparse.Namespace) -> dict:
         record_provenance(args.out, prov, runs_added=summary.ran, wall_time_s=time.perf_counter() - t0)
     result = {"fleet_batch": summary.to_dict()}
     if args.report is not None:
-        result.update(_report(args.out, args.report or _default_report_dir(args.out), not args.no_figures))
-    if summary.errors:
-        from sim.cli.output import CommandFailed
-
-        raise CommandFailed(
-            result,
-            1,
-            f"error: {summary.errors} task(s) failed on a node and have no row; "
-            "rerun the same command to retry them",
-        )
+        result.update(_report(args.out, args.report or ba.default_report_dir(args.out), not args.no_figures))
+    ba.fail_on_errors(result, summary.errors)
     return result
 
 
@@ -244,8 +225,7 @@ def human(result: dict) -> str:
             f"{e['out']}: {e['tasks']} fleet runs ({e['already_done']} already there, {e['ran']} run now in "
             f"{e['wall_time_s']:.1f} s on {e['workers']} {e['executor']} workers, {e['start_method']}); "
             f"statuses of the new rows: {statuses}"
-            + (f"; {e['malformed_lines']} malformed lines skipped" if e["malformed_lines"] else "")
-            + (f"; {e['errors']} failed on a node (no row: a rerun retries them)" if e["errors"] else "")
+            + ba.summary_tail(e)
         )
     if "report" in result:
         rep = result["report"]
@@ -264,7 +244,7 @@ def human(result: dict) -> str:
     elif "fleet_batch" in result:
         out = result["fleet_batch"]["out"]
         lines.append(
-            f"report: apso fleet batch report {out} (writes {_default_report_dir(out)}/; "
+            f"report: apso fleet batch report {out} (writes {ba.default_report_dir(out)}/; "
             "or add --report [DIR])"
         )
     return "\n".join(lines)
@@ -280,14 +260,7 @@ def register(sub) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument(
-        "mode",
-        nargs="?",
-        choices=("run", "report"),
-        default="run",
-        help="run the batch (default) or only report a results file",
-    )
-    p.add_argument("results", nargs="?", type=given("FILE"), help="results file (report mode)")
+    ba.add_mode_arguments(p)
     p.add_argument(
         "--maps",
         type=names,
@@ -392,40 +365,12 @@ def register(sub) -> None:
     p.add_argument(
         "--robot", default=None, metavar="NAME|FILE", help="robot profile (default: apso_diff_drive)"
     )
-    p.add_argument(
-        "--out", metavar="FILE", type=given("--out"), help="results file (JSON Lines), appended to"
+    ba.add_out_argument(p)
+    ba.add_executor_arguments(p, workers="runs", start_method="how local workers start (as apso experiment)")
+    ba.add_output_arguments(
+        p, report="write the report (Markdown, CSV, PNG) to DIR; without DIR to FILE's stem + _report",
+        figures="report without the PNG figure",
     )
-    p.add_argument(
-        "--executor", choices=("local", "ray"), default="local", help="local process pool (default) or Ray"
-    )
-    p.add_argument(
-        "--address",
-        metavar="ADDR",
-        type=given("--address"),
-        help="Ray cluster address (default: start a local Ray)",
-    )
-    p.add_argument(
-        "--workers",
-        type=number("workers", int, at_least=1),
-        metavar="N",
-        help="parallel runs (default: CPU count; 1 runs in this process; local: at most 4 per CPU)",
-    )
-    p.add_argument(
-        "--start-method",
-        choices=("auto", "fork", "spawn"),
-        default="auto",
-        help="how local workers start (as apso experiment)",
-    )
-    p.add_argument(
-        "--report",
-        metavar="DIR",
-        nargs="?",
-        const="",
-        help="write the report (Markdown, CSV, PNG) to DIR; without DIR to FILE's stem + _report",
-    )
-    p.add_argument("--no-figures", action="store_true", help="report without the PNG figure")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=batch_command, human=human)
 
 
