@@ -2,7 +2,8 @@
 
 Each module listed in `COMMANDS` exposes `register(subparsers)`, which adds its sub-subcommand
 and sets `func(args) -> dict` and `human(result) -> str`, like the top-level subcommands. To add
-one (e.g. `run`), write `sim/cli/fleet/run.py` and add it to `COMMANDS`.
+one (e.g. `run`), write `sim/cli/fleet/run.py` and add it to `COMMANDS`. `flags` holds the
+flags `run` and `batch` word the same way.
 May import planner, controller and the rest of sim; heavy modules are imported inside `func`.
 """
 

@@ -21,6 +21,12 @@ import signal
 from pathlib import Path
 
 import sim.cli.batchargs as ba
+from sim.cli.fleet.flags import (
+    add_delay_span_argument,
+    add_fleet_robot_argument,
+    add_refine_argument,
+    add_tick_argument,
+)
 from sim.cli.types import names, number
 
 COMMAND = "apso fleet batch"
@@ -89,16 +95,6 @@ def delays_type(text: str):
         return tuple(Delays.parse(p) for p in text.split(","))
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
-
-
-def span_type(text: str) -> tuple[float, float]:
-    try:
-        a, b = (float(v) for v in text.split(":"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--delay-s must be A:B seconds (e.g. 5:20), got {text!r}") from None
-    if not (0 <= a <= b < float("inf")):
-        raise argparse.ArgumentTypeError(f"--delay-s needs 0 <= A <= B, got {text!r}")
-    return (a, b)
 
 
 def _stop(signum, frame):
@@ -304,13 +300,7 @@ def register(sub) -> None:
         help="how many robots stall once each: K robots, or P%% of N rounded up; a list runs each "
         "(e.g. 0,10%%) (default: 0)",
     )
-    p.add_argument(
-        "--delay-s",
-        type=span_type,
-        default=(5.0, 20.0),
-        metavar="A:B",
-        help="stall duration range [s] (default: 5:20)",
-    )
+    add_delay_span_argument(p)
     p.add_argument(
         "--solver",
         type=names,
@@ -325,13 +315,7 @@ def register(sub) -> None:
         metavar="M,N",
         help="MAPF models: grid, rotations (default: grid)",
     )
-    p.add_argument(
-        "--refine-iterations",
-        type=number("--refine-iterations", int, at_least=0),
-        default=2000,
-        metavar="K",
-        help="lacam: LaCAM* iterations after the first solution (default: 2000)",
-    )
+    add_refine_argument(p, number("--refine-iterations", int, at_least=0))
     p.add_argument(
         "--plan-time-limit",
         type=number("--plan-time-limit", above=0),
@@ -339,13 +323,7 @@ def register(sub) -> None:
         metavar="S",
         help="planning budget per run [s] (default: 10)",
     )
-    p.add_argument(
-        "--tick",
-        type=number("--tick", above=0),
-        default=0.1,
-        metavar="S",
-        help="rotations model: time resolution of action durations (default: 0.1 s)",
-    )
+    add_tick_argument(p)
     p.add_argument(
         "--time-limit",
         type=number("--time-limit", above=0),
@@ -362,9 +340,7 @@ def register(sub) -> None:
         help="wall-clock seconds a run may take before it is a wall_timeout row (local executor; "
         "default: none)",
     )
-    p.add_argument(
-        "--robot", default=None, metavar="NAME|FILE", help="robot profile (default: apso_diff_drive)"
-    )
+    add_fleet_robot_argument(p)
     ba.add_out_argument(p)
     ba.add_executor_arguments(p, workers="runs", start_method="how local workers start (as apso experiment)")
     ba.add_output_arguments(

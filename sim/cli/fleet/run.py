@@ -13,6 +13,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from sim.cli.fleet.flags import (
+    add_delay_span_argument,
+    add_fleet_robot_argument,
+    add_refine_argument,
+    add_tick_argument,
+)
 from sim.cli.output import CommandFailed
 from sim.cli.types import number
 
@@ -92,10 +98,8 @@ def register(sub) -> None:
                         help="MAPF solver, as in apso fleet plan, always with its --no-cycles (lacam, "
                         "pibt): no robots round a rotation cycle, which the ADG cannot execute; cbs "
                         "has no such option, and its plans with a cycle are refused (default: lacam)")
-    parser.add_argument("--refine-iterations", type=_int("--refine-iterations", 0), default=2000,
-                        metavar="K", help="lacam: LaCAM* iterations after the first solution (default: 2000)")
-    parser.add_argument("--tick", type=number("--tick", above=0), default=0.1, metavar="S",
-                        help="rotations model: time resolution of action durations (default: 0.1 s)")
+    add_refine_argument(parser, _int("--refine-iterations", 0))
+    add_tick_argument(parser)
     parser.add_argument(
         "--model", default="grid", choices=("grid", "rotations"), help="MAPF model (default: grid)"
     )
@@ -109,9 +113,7 @@ def register(sub) -> None:
     parser.add_argument(
         "--seed", type=_int("--seed", 0), default=0, help="seed of the solver and the faults"
     )
-    parser.add_argument(
-        "--robot", default=None, metavar="NAME|FILE", help="robot profile (default: apso_diff_drive)"
-    )
+    add_fleet_robot_argument(parser)
     parser.add_argument(
         "--delays",
         type=_int("--delays", 0),
@@ -119,13 +121,7 @@ def register(sub) -> None:
         metavar="K",
         help="K random robots stall once each (default: 0)",
     )
-    parser.add_argument(
-        "--delay-s",
-        type=_span,
-        default=(5.0, 20.0),
-        metavar="A:B",
-        help="stall duration range [s] (default: 5:20)",
-    )
+    add_delay_span_argument(parser)
     parser.add_argument(
         "--slow",
         type=_slow,
@@ -160,18 +156,6 @@ def register(sub) -> None:
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     parser.set_defaults(func=run_json, human=run_text)
-
-
-def _span(text: str) -> tuple[float, float]:
-    try:
-        a, b = (float(v) for v in text.split(":"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"--delay-s must be A:B seconds (e.g. 5:20), got {text!r}"
-        ) from None
-    if not (0 <= a <= b < float("inf")):
-        raise argparse.ArgumentTypeError(f"--delay-s needs 0 <= A <= B, got {text!r}")
-    return (a, b)
 
 
 def _scenario_problem(args):
