@@ -79,6 +79,14 @@ def add_executor_arguments(p: argparse.ArgumentParser, *, workers: str, start_me
     p.add_argument("--start-method", choices=("auto", "fork", "spawn"), default="auto", help=start_method)
 
 
+def executor_options(args: argparse.Namespace) -> dict:
+    """The runner's keyword arguments from the executor and progress flags."""
+    return dict(
+        executor=args.executor, workers=args.workers, address=args.address, progress=not args.no_progress,
+        start_method=args.start_method,
+    )
+
+
 def add_output_arguments(p: argparse.ArgumentParser, *, report: str, figures: str) -> None:
     """--report [DIR], --no-figures, --no-progress, --json; `report` and `figures` word what the
     command's report writes."""

@@ -118,15 +118,7 @@ def experiment(args: argparse.Namespace) -> dict:
                       worlds=args.worlds, scen=args.scen, algorithms=args.algorithms, seeds=args.seeds,
                       execute=args.execute or None)
     t0 = time.perf_counter()
-    summary = run_experiment(
-        spec,
-        args.out,
-        executor=args.executor,
-        workers=args.workers,
-        address=args.address,
-        progress=not args.no_progress,
-        start_method=args.start_method,
-    )
+    summary = run_experiment(spec, args.out, **ba.executor_options(args))
     if summary.ran:  # the sidecar the report reads back ("Rows: made by ...")
         record_provenance(args.out, prov, runs_added=summary.ran, wall_time_s=time.perf_counter() - t0)
     result = {"experiment": summary.to_dict()}

@@ -185,15 +185,7 @@ def batch_command(args: argparse.Namespace) -> dict:
     before = _lines(args.out)
     old_term = signal.signal(signal.SIGTERM, _stop)  # `kill PID` stops it as Ctrl-C does
     try:
-        summary = run_fleet_batch(
-            spec,
-            args.out,
-            executor=args.executor,
-            workers=args.workers,
-            address=args.address,
-            progress=not args.no_progress,
-            start_method=args.start_method,
-        )
+        summary = run_fleet_batch(spec, args.out, **ba.executor_options(args))
     except (KeyboardInterrupt, SystemExit):  # stopped by hand: the rows it added still need their sidecar
         added = _lines(args.out) - before
         if added > 0:
