@@ -8,14 +8,13 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
 from sim.batch.experiment import ExperimentSpec, plan_tasks, read_rows, run_experiment, run_task
 from sim.batch.local_pool import _fork_unsafe
-from tests.sim.batch.procs import children_of, cmdline, group_members, wait_gone
+from tests.sim.batch.procs import children_of, cmdline, kill_after_rows
 from tests.sim.deadline import deadline
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -137,28 +136,15 @@ def test_sigkill_mid_run_leaves_no_process_and_rerun_gives_exactly_one_row_per_k
         "--algorithms", ",".join(algorithms), "--seeds", str(seeds), "--out", str(out),
         "--workers", "2", "--no-progress", "--json",
     ]
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
-    try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and len(read_rows(out)) < 3:
-            time.sleep(0.005)
-        workers = [p for p in group_members(proc.pid) if p != proc.pid]
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait(timeout=10)
-        left = wait_gone(proc.pid, timeout_s=10)
-    finally:
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)  # only if the assertion below is about to fail
-        except ProcessLookupError:
-            pass
+    proc, members, left = kill_after_rows(cmd, ROOT, out, rows=3, timeout_s=60, poll_s=0.005)
+    workers = [p for p in members if p != proc.pid]
     assert len(workers) == 2, [cmdline(p) for p in workers]  # two workers, no resource tracker
     assert left == [], [cmdline(p) for p in left]
     total = cases * len(algorithms) * seeds
     before = len(read_rows(out))
     assert proc.returncode == -signal.SIGKILL
     assert 3 <= before < total, "the kill must land mid-run"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
     done = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     summary = json.loads(done.stdout)["experiment"]

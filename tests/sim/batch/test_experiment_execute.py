@@ -7,10 +7,8 @@ from __future__ import annotations
 import json
 import math
 import os
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -24,7 +22,7 @@ from sim.reports.execution import (
     executed_error,
     write_execution_report,
 )
-from tests.sim.batch.procs import cmdline, group_members, wait_gone
+from tests.sim.batch.procs import cmdline, kill_after_rows
 
 ROOT = Path(__file__).resolve().parents[3]
 EMPTY = str(ROOT / "tests/data/movingai/empty-32-32.map")  # short runs: a few seconds of sim time
@@ -126,26 +124,12 @@ def test_sigkill_of_an_execute_run_leaves_no_process_and_resumes_exactly(tmp_pat
     cmd = [sys.executable, "-m", "sim.cli", "experiment", "--worlds", EMPTY, "--start", "2,2", "--goal",
            "12,7", "--algorithms", "apso,optimal", "--seeds", "3", "--execute", "--out", str(out),
            "--workers", "2", "--no-progress", "--json"]
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
-    try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and len(read_rows(out)) < 2:
-            time.sleep(0.01)
-        members = group_members(proc.pid)
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait(timeout=10)
-        left = wait_gone(proc.pid, timeout_s=10)
-    finally:
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)  # only if the assertion below is about to fail
-        except ProcessLookupError:
-            pass
+    _, members, left = kill_after_rows(cmd, ROOT, out, rows=2, timeout_s=120, poll_s=0.01)
     assert len(members) == 3, [cmdline(p) for p in members]  # the runner and two workers
     assert left == [], [cmdline(p) for p in left]
     before = len(read_rows(out))
     assert 2 <= before < 6, "the kill must land mid-run"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
     done = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     summary = json.loads(done.stdout)["experiment"]
