@@ -92,9 +92,9 @@ def _stop(proc: subprocess.Popen) -> None:
     proc.wait(timeout=30)
 
 
-def session_processes(sid: int, prefix: str = "") -> list[int]:
-    """Live (non-zombie) processes of session `sid` whose command line starts with `prefix`."""
-    out = []
+def _processes():
+    """Every live (non-zombie) process: its pid, its /proc stat fields after the name (state,
+    parent, group, session, ...) and its command line."""
     for d in Path("/proc").iterdir():
         if not d.name.isdigit():
             continue
@@ -104,9 +104,13 @@ def session_processes(sid: int, prefix: str = "") -> list[int]:
         except OSError:
             continue
         fields = stat[stat.rindex(")") + 2 :].split()
-        if fields[0] != "Z" and int(fields[3]) == sid and cmd.startswith(prefix):
-            out.append(int(d.name))
-    return out
+        if fields[0] != "Z":
+            yield int(d.name), fields, cmd
+
+
+def session_processes(sid: int, prefix: str = "") -> list[int]:
+    """Live (non-zombie) processes of session `sid` whose command line starts with `prefix`."""
+    return [pid for pid, fields, cmd in _processes() if int(fields[3]) == sid and cmd.startswith(prefix)]
 
 
 @dataclass
@@ -168,17 +172,8 @@ class EmulatedCluster:
 def descendants(pid: int, prefix: str = "") -> list[int]:
     """Live processes below `pid` whose command line starts with `prefix`."""
     parent, cmds = {}, {}
-    for d in Path("/proc").iterdir():
-        if not d.name.isdigit():
-            continue
-        try:
-            stat = (d / "stat").read_text()
-            cmd = (d / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
-        except OSError:
-            continue
-        fields = stat[stat.rindex(")") + 2 :].split()
-        if fields[0] != "Z":
-            parent[int(d.name)], cmds[int(d.name)] = int(fields[1]), cmd
+    for p, fields, cmd in _processes():
+        parent[p], cmds[p] = int(fields[1]), cmd
     out = []
     for p in parent:
         q = p
