@@ -133,9 +133,13 @@ def fail_on_errors(result: dict, errors: int) -> None:
         )
 
 
-def summary_tail(e: dict) -> str:
-    """The end of a batch's summary line: lines skipped as malformed, tasks with no row."""
+def summary_line(e: dict, runs: str, outcomes: str) -> str:
+    """A batch summary's line: `runs` (what a task is called) before and after, where and how they
+    ran, the command's `outcomes`, then lines skipped as malformed and tasks with no row."""
     return (
-        (f"; {e['malformed_lines']} malformed lines skipped" if e["malformed_lines"] else "")
+        f"{e['out']}: {e['tasks']} {runs} ({e['already_done']} already there, {e['ran']} run now in "
+        f"{e['wall_time_s']:.1f} s on {e['workers']} {e['executor']} workers, {e['start_method']}); "
+        + outcomes
+        + (f"; {e['malformed_lines']} malformed lines skipped" if e["malformed_lines"] else "")
         + (f"; {e['errors']} failed on a node (no row: a rerun retries them)" if e.get("errors") else "")
     )

@@ -134,13 +134,10 @@ def human(result: dict) -> str:
     lines = []
     if "experiment" in result:
         e = result["experiment"]
-        lines.append(
-            f"{e['out']}: {e['tasks']} runs ({e['already_done']} already there, {e['ran']} run now "
-            f"in {e['wall_time_s']:.1f} s on {e['workers']} {e['executor']} workers, {e['start_method']}); "
-            f"{e['failed']} found no path, {e['invalid']} invalid"
-            + (f"; {e['executed']} executed, {e['execution_failed']} of them failed" if e["executed"] else "")
-            + ba.summary_tail(e)
+        outcomes = f"{e['failed']} found no path, {e['invalid']} invalid" + (
+            f"; {e['executed']} executed, {e['execution_failed']} of them failed" if e["executed"] else ""
         )
+        lines.append(ba.summary_line(e, "runs", outcomes))
     if "report" in result:
         rep = result["report"]
         for t in rep["table6"]:

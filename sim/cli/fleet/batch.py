@@ -209,12 +209,7 @@ def human(result: dict) -> str:
     if "fleet_batch" in result:
         e = result["fleet_batch"]
         statuses = ", ".join(f"{k} {v}" for k, v in sorted(e["statuses"].items())) or "none"
-        lines.append(
-            f"{e['out']}: {e['tasks']} fleet runs ({e['already_done']} already there, {e['ran']} run now in "
-            f"{e['wall_time_s']:.1f} s on {e['workers']} {e['executor']} workers, {e['start_method']}); "
-            f"statuses of the new rows: {statuses}"
-            + ba.summary_tail(e)
-        )
+        lines.append(ba.summary_line(e, "fleet runs", f"statuses of the new rows: {statuses}"))
     if "report" in result:
         rep = result["report"]
         for g in rep["groups"]:
