@@ -20,7 +20,16 @@ import argparse
 import signal
 from pathlib import Path
 
-from sim.cli.types import given, names, number
+import sim.cli.batchargs as ba
+from sim.cli.fleet.flags import (
+    add_delay_span_argument,
+    add_fleet_robot_argument,
+    add_refine_argument,
+    add_tick_argument,
+)
+from sim.cli.types import names, number
+
+COMMAND = "apso fleet batch"
 
 EPILOG = """\
 rows and keys:
@@ -88,16 +97,6 @@ def delays_type(text: str):
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def span_type(text: str) -> tuple[float, float]:
-    try:
-        a, b = (float(v) for v in text.split(":"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--delay-s must be A:B seconds (e.g. 5:20), got {text!r}") from None
-    if not (0 <= a <= b < float("inf")):
-        raise argparse.ArgumentTypeError(f"--delay-s needs 0 <= A <= B, got {text!r}")
-    return (a, b)
-
-
 def _stop(signum, frame):
     raise KeyboardInterrupt
 
@@ -117,11 +116,6 @@ def _load() -> str | None:
         return " ".join(f"{v:.2f}" for v in os.getloadavg())
     except OSError:
         return None
-
-
-def _default_report_dir(results: str) -> Path:
-    p = Path(results)
-    return p.with_name(p.stem + "_report")
 
 
 def _report(results: str, outdir, figures: bool) -> dict:
@@ -162,22 +156,13 @@ def _spec(args: argparse.Namespace):
 
 
 def batch_command(args: argparse.Namespace) -> dict:
-    from sim.cli.experiment import _log_to_stderr
-
-    _log_to_stderr("apso fleet batch")
+    ba.log_to_stderr(COMMAND)
     if args.mode == "report":
-        results = args.results or args.out
-        if not results:
-            raise ValueError("apso fleet batch report needs a results FILE")
-        outdir = args.report or _default_report_dir(results)
+        results, outdir = ba.report_mode(args, COMMAND)
         return {"results": str(results), **_report(results, outdir, not args.no_figures)}
-    if args.results:
-        raise ValueError(f"unexpected argument {args.results!r} (did you mean `fleet batch report FILE`?)")
-    missing = [f for f in ("maps", "out") if getattr(args, f) is None]
-    if missing:
-        raise ValueError("apso fleet batch needs " + ", ".join(f"--{m}" for m in missing))
-    if args.report and Path(args.report).exists() and not Path(args.report).is_dir():
-        raise ValueError(f"--report {args.report!r} is not a directory")  # before the batch runs
+    ba.refuse_results_in_run_mode(args, "fleet batch report FILE")
+    ba.require(args, COMMAND, ("maps", "out"))
+    ba.refuse_report_file(args)
     import time
 
     from sim.batch.fleet import run_fleet_batch
@@ -186,7 +171,7 @@ def batch_command(args: argparse.Namespace) -> dict:
     spec = _spec(args)
     # taken before any row is written, so this run's own output cannot make the tree dirty
     prov = provenance(
-        command="apso fleet batch",
+        command=COMMAND,
         maps=args.maps,
         scens=args.scens,
         agents=list(args.agents),
@@ -200,15 +185,7 @@ def batch_command(args: argparse.Namespace) -> dict:
     before = _lines(args.out)
     old_term = signal.signal(signal.SIGTERM, _stop)  # `kill PID` stops it as Ctrl-C does
     try:
-        summary = run_fleet_batch(
-            spec,
-            args.out,
-            executor=args.executor,
-            workers=args.workers,
-            address=args.address,
-            progress=not args.no_progress,
-            start_method=args.start_method,
-        )
+        summary = run_fleet_batch(spec, args.out, **ba.executor_options(args))
     except (KeyboardInterrupt, SystemExit):  # stopped by hand: the rows it added still need their sidecar
         added = _lines(args.out) - before
         if added > 0:
@@ -222,16 +199,8 @@ def batch_command(args: argparse.Namespace) -> dict:
         record_provenance(args.out, prov, runs_added=summary.ran, wall_time_s=time.perf_counter() - t0)
     result = {"fleet_batch": summary.to_dict()}
     if args.report is not None:
-        result.update(_report(args.out, args.report or _default_report_dir(args.out), not args.no_figures))
-    if summary.errors:
-        from sim.cli.output import CommandFailed
-
-        raise CommandFailed(
-            result,
-            1,
-            f"error: {summary.errors} task(s) failed on a node and have no row; "
-            "rerun the same command to retry them",
-        )
+        result.update(_report(args.out, args.report or ba.default_report_dir(args.out), not args.no_figures))
+    ba.fail_on_errors(result, summary.errors)
     return result
 
 
@@ -240,13 +209,7 @@ def human(result: dict) -> str:
     if "fleet_batch" in result:
         e = result["fleet_batch"]
         statuses = ", ".join(f"{k} {v}" for k, v in sorted(e["statuses"].items())) or "none"
-        lines.append(
-            f"{e['out']}: {e['tasks']} fleet runs ({e['already_done']} already there, {e['ran']} run now in "
-            f"{e['wall_time_s']:.1f} s on {e['workers']} {e['executor']} workers, {e['start_method']}); "
-            f"statuses of the new rows: {statuses}"
-            + (f"; {e['malformed_lines']} malformed lines skipped" if e["malformed_lines"] else "")
-            + (f"; {e['errors']} failed on a node (no row: a rerun retries them)" if e["errors"] else "")
-        )
+        lines.append(ba.summary_line(e, "fleet runs", f"statuses of the new rows: {statuses}"))
     if "report" in result:
         rep = result["report"]
         for g in rep["groups"]:
@@ -264,7 +227,7 @@ def human(result: dict) -> str:
     elif "fleet_batch" in result:
         out = result["fleet_batch"]["out"]
         lines.append(
-            f"report: apso fleet batch report {out} (writes {_default_report_dir(out)}/; "
+            f"report: apso fleet batch report {out} (writes {ba.default_report_dir(out)}/; "
             "or add --report [DIR])"
         )
     return "\n".join(lines)
@@ -280,14 +243,7 @@ def register(sub) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument(
-        "mode",
-        nargs="?",
-        choices=("run", "report"),
-        default="run",
-        help="run the batch (default) or only report a results file",
-    )
-    p.add_argument("results", nargs="?", type=given("FILE"), help="results file (report mode)")
+    ba.add_mode_arguments(p)
     p.add_argument(
         "--maps",
         type=names,
@@ -331,13 +287,7 @@ def register(sub) -> None:
         help="how many robots stall once each: K robots, or P%% of N rounded up; a list runs each "
         "(e.g. 0,10%%) (default: 0)",
     )
-    p.add_argument(
-        "--delay-s",
-        type=span_type,
-        default=(5.0, 20.0),
-        metavar="A:B",
-        help="stall duration range [s] (default: 5:20)",
-    )
+    add_delay_span_argument(p)
     p.add_argument(
         "--solver",
         type=names,
@@ -352,13 +302,7 @@ def register(sub) -> None:
         metavar="M,N",
         help="MAPF models: grid, rotations (default: grid)",
     )
-    p.add_argument(
-        "--refine-iterations",
-        type=number("--refine-iterations", int, at_least=0),
-        default=2000,
-        metavar="K",
-        help="lacam: LaCAM* iterations after the first solution (default: 2000)",
-    )
+    add_refine_argument(p, number("--refine-iterations", int, at_least=0))
     p.add_argument(
         "--plan-time-limit",
         type=number("--plan-time-limit", above=0),
@@ -366,13 +310,7 @@ def register(sub) -> None:
         metavar="S",
         help="planning budget per run [s] (default: 10)",
     )
-    p.add_argument(
-        "--tick",
-        type=number("--tick", above=0),
-        default=0.1,
-        metavar="S",
-        help="rotations model: time resolution of action durations (default: 0.1 s)",
-    )
+    add_tick_argument(p)
     p.add_argument(
         "--time-limit",
         type=number("--time-limit", above=0),
@@ -389,43 +327,13 @@ def register(sub) -> None:
         help="wall-clock seconds a run may take before it is a wall_timeout row (local executor; "
         "default: none)",
     )
-    p.add_argument(
-        "--robot", default=None, metavar="NAME|FILE", help="robot profile (default: apso_diff_drive)"
+    add_fleet_robot_argument(p)
+    ba.add_out_argument(p)
+    ba.add_executor_arguments(p, workers="runs", start_method="how local workers start (as apso experiment)")
+    ba.add_output_arguments(
+        p, report="write the report (Markdown, CSV, PNG) to DIR; without DIR to FILE's stem + _report",
+        figures="report without the PNG figure",
     )
-    p.add_argument(
-        "--out", metavar="FILE", type=given("--out"), help="results file (JSON Lines), appended to"
-    )
-    p.add_argument(
-        "--executor", choices=("local", "ray"), default="local", help="local process pool (default) or Ray"
-    )
-    p.add_argument(
-        "--address",
-        metavar="ADDR",
-        type=given("--address"),
-        help="Ray cluster address (default: start a local Ray)",
-    )
-    p.add_argument(
-        "--workers",
-        type=number("workers", int, at_least=1),
-        metavar="N",
-        help="parallel runs (default: CPU count; 1 runs in this process; local: at most 4 per CPU)",
-    )
-    p.add_argument(
-        "--start-method",
-        choices=("auto", "fork", "spawn"),
-        default="auto",
-        help="how local workers start (as apso experiment)",
-    )
-    p.add_argument(
-        "--report",
-        metavar="DIR",
-        nargs="?",
-        const="",
-        help="write the report (Markdown, CSV, PNG) to DIR; without DIR to FILE's stem + _report",
-    )
-    p.add_argument("--no-figures", action="store_true", help="report without the PNG figure")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=batch_command, human=human)
 
 
