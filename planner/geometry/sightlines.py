@@ -233,17 +233,18 @@ def _octant(lines, run, w, swap, ps, qs, p0, q0, s, c, pts, reg_ptr, reg_idx, v,
 
 
 @njit(cache=True)
-def might_see(blocked, blocked_t, runs, s, c, pts, reg_ptr, reg_idx, v, stamp, mark, out, stack, gx, gy,
-              reach):
+def might_see(blocked, blocked_t, run_xf, run_xb, run_yf, run_yb, s, c, pts, reg_ptr, reg_idx, v, stamp, mark,
+              out, stack, gx, gy, reach):
     """Write to `out` the indices of every point that pts[v] might see; returns their count.
 
-    `blocked_t` is `blocked.T` (contiguous), `runs` the four `_runs` tables (x forward, x
-    backward, y forward, y backward), `reg_ptr, reg_idx` come from `register_points`, `mark` is
-    a per-point scratch array (a point is reported once per distinct `stamp`) and `stack` a
-    (k, 3) scratch array. Only points t with |v t| + |t g| <= `reach` for the point g = (gx, gy)
-    are wanted (inf: all): a sweep along an axis stops where even the distance along that axis
-    exceeds it. Never misses a wanted point the exact kernel lets pts[v] see (module
-    docstring); may report some it does not.
+    `blocked_t` is `blocked.T` (contiguous), `run_xf, run_xb, run_yf, run_yb` the four `_runs`
+    tables (x forward, x backward, y forward, y backward; four arrays, not a tuple, so the call
+    has argument types the ahead-of-time module lists), `reg_ptr, reg_idx` come from
+    `register_points`, `mark` is a per-point scratch array (a point is reported once per
+    distinct `stamp`) and `stack` a (k, 3) scratch array. Only points t with |v t| + |t g| <=
+    `reach` for the point g = (gx, gy) are wanted (inf: all): a sweep along an axis stops where
+    even the distance along that axis exceeds it. Never misses a wanted point the exact kernel
+    lets pts[v] see (module docstring); may report some it does not.
     """
     w = blocked.shape[1]
     x0 = pts[v, 0]
@@ -256,10 +257,12 @@ def might_see(blocked, blocked_t, runs, s, c, pts, reg_ptr, reg_idx, v, stamp, m
         p_g = ps * ((gy - y0) if octant >= 4 else (gx - x0))
         max_depth = 0.5 * (reach + p_g)
         if octant >= 4:  # sweep along y
-            nout = _octant(blocked, runs[2 + octant % 2], w, True, ps, qs, y0, x0, s, c, pts, reg_ptr,
+            run = run_yf if octant % 2 == 0 else run_yb
+            nout = _octant(blocked, run, w, True, ps, qs, y0, x0, s, c, pts, reg_ptr,
                            reg_idx, v, stamp, mark, out, nout, stack, max_depth)
         else:  # sweep along x
-            nout = _octant(blocked_t, runs[octant % 2], w, False, ps, qs, x0, y0, s, c, pts, reg_ptr,
+            run = run_xf if octant % 2 == 0 else run_xb
+            nout = _octant(blocked_t, run, w, False, ps, qs, x0, y0, s, c, pts, reg_ptr,
                            reg_idx, v, stamp, mark, out, nout, stack, max_depth)
     return nout
 
@@ -297,7 +300,7 @@ class Sightlines:
         """Indices of the points pts[v] might see (a superset of what the kernel accepts),
         among those t with |v t| + |t goal| <= reach."""
         self._stamp += 1
-        m = might_see(self.blocked, self.blocked_t, self.runs, self.s, self.c, self.points, self.reg_ptr,
+        m = might_see(self.blocked, self.blocked_t, *self.runs, self.s, self.c, self.points, self.reg_ptr,
                       self.reg_idx, v, self._stamp, self._mark, self._out, self._stack, float(goal[0]),
                       float(goal[1]), float(reach))
         return self._out[:m].copy()

@@ -309,8 +309,8 @@ def _heap_pop(heap, pos, key, hn):
 
 
 @njit(cache=True)
-def _search(pts, goal, blocked, blocked_t, sat, clear, deep, runs, s, c, tol, reg_ptr, reg_idx, mode, lim, hv,
-            hq, weight, bound):
+def _search(pts, goal, blocked, blocked_t, sat, clear, deep, run_xf, run_xb, run_yf, run_yb, s, c, tol,
+            reg_ptr, reg_idx, mode, lim, hv, hq, weight, bound):
     """A* over directed-edge states (module docstring). Returns (vertices, cost, stats).
 
     States are queued by g + weight * hq (hq[v] per vertex); moves with g + hv >= bound are
@@ -380,8 +380,8 @@ def _search(pts, goal, blocked, blocked_t, sat, clear, deep, runs, s, c, tol, re
                 swept += 1
                 # only points t with g + D(|v t|) + t_p + h(t) < bound are wanted; D(x) >= x / v_m
                 reach = (bound - g_in - t_p) * (lim[0] if mode != MODE_LENGTH else 1.0)
-                m = might_see(blocked, blocked_t, runs, s, c, pts, reg_ptr, reg_idx, v, swept, mark, out,
-                              stack, gx, gy, reach)
+                m = might_see(blocked, blocked_t, run_xf, run_xb, run_yf, run_yb, s, c, pts, reg_ptr, reg_idx,
+                              v, swept, mark, out, stack, gx, gy, reach)
                 if nst + m > cap:
                     cap = max(2 * cap, nst + m)
                     st_head = _grown(st_head, cap)
@@ -612,6 +612,7 @@ def _guide_distances(problem: Problem, sight: Sightlines) -> np.ndarray:
     k = coarsening(problem)
     if k > 1:
         blocked, size = coarsen(sight.blocked, k), k * s
+        blocked.setflags(write=False)  # the argument types the ahead-of-time module lists
         row = min(int(problem.goal[1] / size), blocked.shape[0] - 1)
         col = min(int(problem.goal[0] / size), blocked.shape[1] - 1)
         if not blocked[row, col]:
@@ -641,7 +642,7 @@ def search(problem: Problem, objective: str | None = None) -> CornerPath | None:
     hv = _heuristic(np.hypot(*(sight.points - sight.points[1]).T), 1, mode, lim)
     clear, deep = tables(problem.collision)
     sat = sat_table(problem.collision)
-    args = (sight.points, 1, sight.blocked, sight.blocked_t, sat, clear, deep, sight.runs, s, c, tol,
+    args = (sight.points, 1, sight.blocked, sight.blocked_t, sat, clear, deep, *sight.runs, s, c, tol,
             sight.reg_ptr, sight.reg_idx, mode, lim, hv)
     hq = _heuristic(_guide_distances(problem, sight), 1, mode, lim)
     verts, first, _ = _search(*args, hq, GUIDED_WEIGHT, np.inf)

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.geometry.clearcells import blocked_in, point_deep, summed_area, tables
-from planner.geometry.collision import segment_valid_compiled
+from planner.geometry.collision import _hits_open_box, segment_valid_compiled
 from planner.geometry.jit import njit
 from planner.problem import Problem
 
@@ -100,6 +100,114 @@ def _is_wall(blocked, s, c, tol, x, y, r):
     return False
 
 
+@njit(cache=True, inline="always")
+def _first_above(x, s, c, tol, guess):
+    """The least integer k >= guess with (k + 1) s + c - tol > x (guess must be below it)."""
+    k = guess
+    while (k + 1) * s + c - tol <= x:
+        k += 1
+    return k
+
+
+@njit(cache=True, inline="always")
+def _last_below(x, s, c, tol, guess):
+    """The largest integer k <= guess with k s - c + tol < x (guess must be above it)."""
+    k = guess
+    while k * s - c + tol >= x:
+        k -= 1
+    return k
+
+
+@njit(cache=True)
+def point_valid_sat(blocked, sat, s, c, tol, x, y):
+    """The exact kernel's answer on the point (x, y) (`segment_valid_compiled` from (x, y) to
+    itself, c > tol), in O(1) by the summed-area table `sat` of `blocked`.
+
+    The kernel rejects the point outside the map shrunk by c, or inside the open box
+    (q s - c + tol, (q + 1) s + c - tol) x (r s - c + tol, (r + 1) s + c - tol) of a blocked
+    cell (r, q). The columns whose box holds x are one run q_lo..q_hi, found by the same float
+    comparisons (each bound is monotone in q), the rows likewise; the point is valid when that
+    rectangle, clipped to the grid, holds no blocked cell."""
+    height, width = blocked.shape
+    lo = c - tol
+    hix = width * s - c + tol
+    hiy = height * s - c + tol
+    if not (lo <= x <= hix and lo <= y <= hiy):
+        return False
+    if not (math.isfinite(x) and math.isfinite(y)):
+        return False
+    q_lo = _first_above(x, s, c, tol, int(math.floor((x - c) / s)) - 2)
+    q_hi = _last_below(x, s, c, tol, int(math.floor((x + c) / s)) + 2)
+    r_lo = _first_above(y, s, c, tol, int(math.floor((y - c) / s)) - 2)
+    r_hi = _last_below(y, s, c, tol, int(math.floor((y + c) / s)) + 2)
+    return blocked_in(sat, r_lo, r_hi, q_lo, q_hi) == 0
+
+
+@njit(cache=True, inline="always")
+def _probe_valid(blocked, s, c, tol, x0, y0, x1, y1, boxes, nb):
+    """The exact kernel's answer on the probe (x0, y0)-(x1, y1) at c > tol, testing only the
+    open boxes boxes[:nb] (`_is_wall_near` collects them): the same border test, and the same
+    `_hits_open_box` on the same bounds, as `segment_valid_compiled`."""
+    height, width = blocked.shape
+    lo = c - tol
+    hix = width * s - c + tol
+    hiy = height * s - c + tol
+    if not (lo <= x0 <= hix and lo <= x1 <= hix and lo <= y0 <= hiy and lo <= y1 <= hiy):
+        return False
+    dx = x1 - x0
+    dy = y1 - y0
+    for i in range(nb):
+        if _hits_open_box(x0, y0, dx, dy, boxes[i, 0], boxes[i, 1], boxes[i, 2], boxes[i, 3]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _is_wall_near(blocked, s, c, tol, x, y, r, boxes):
+    """`_is_wall` at c > tol, probing only the blocked cells whose open grown box comes within
+    r + tol of (x, y) on both axes (a probe of length r cannot reach another box; the kernel's
+    own cell walk visits a superset of these and no others can hold a probe point). Near a
+    corner there are ~2 c / s + 1 of them, against the ~(2 c / s + 1)^2 cells each of the
+    kernel's eight walks reads. `boxes` is scratch of (2 (c + r) / s + 5)^2 rows."""
+    h, w = blocked.shape
+    q0 = max(int(math.floor((x - r - c) / s)) - 1, 0)
+    q1 = min(int(math.floor((x + r + c) / s)) + 1, w - 1)
+    r0 = max(int(math.floor((y - r - c) / s)) - 1, 0)
+    r1 = min(int(math.floor((y + r + c) / s)) + 1, h - 1)
+    nb = 0
+    for row in range(r0, r1 + 1):
+        ylo = row * s - c + tol
+        yhi = (row + 1) * s + c - tol
+        if not (yhi > y - r - tol and ylo < y + r + tol):
+            continue
+        for col in range(q0, q1 + 1):
+            if not blocked[row, col]:
+                continue
+            xlo = col * s - c + tol
+            xhi = (col + 1) * s + c - tol
+            if xhi > x - r - tol and xlo < x + r + tol:
+                boxes[nb, 0] = xlo
+                boxes[nb, 1] = xhi
+                boxes[nb, 2] = ylo
+                boxes[nb, 3] = yhi
+                nb += 1
+    d = r / math.sqrt(2.0)
+    quad = np.empty(4, dtype=np.bool_)
+    ray = np.empty(4, dtype=np.bool_)
+    for k in range(4):
+        qx = d if k == 0 or k == 3 else -d
+        qy = d if k < 2 else -d
+        quad[k] = _probe_valid(blocked, s, c, tol, x, y, x + qx, y + qy, boxes, nb)
+        rx = r if k == 0 else (-r if k == 2 else 0.0)
+        ry = r if k == 1 else (-r if k == 3 else 0.0)
+        ray[k] = _probe_valid(blocked, s, c, tol, x, y, x + rx, y + ry, boxes, nb)
+    for k in range(4):
+        if (quad[k] and quad[(k + 1) % 4] and not quad[(k + 2) % 4] and not quad[(k + 3) % 4]
+                and not ray[(k + 3) % 4]):
+            return True
+    return False
+
+
 @njit(cache=True)
 def _bend_corners(blocked, deep, s, c, tol, r):
     """Valid grown-cell corners that are not on a straight wall, in cell order (may repeat).
@@ -116,6 +224,8 @@ def _bend_corners(blocked, deep, s, c, tol, r):
     quick = c > QUICK_MIN_C
     m = max(1, int(2.0 * c / s - 0.5))
     sat = summed_area(blocked) if quick else np.zeros((1, 1), dtype=np.int64)
+    span = int(2.0 * (c + r) / s) + 5  # rows (columns) `_is_wall_near` scans, at most
+    boxes = np.empty((span * span, 4))
     for row in range(h):
         for q in range(w):
             if not blocked[row, q]:
@@ -135,9 +245,12 @@ def _bend_corners(blocked, deep, s, c, tol, r):
                     q0, q1 = (q + 1, q + m) if sx > 0 else (q - m, q - 1)
                     if blocked_in(sat, r0, r1, q0, q1) > 0 or point_deep(deep, s, x, y):
                         continue
-                if not _ok(blocked, s, c, tol, x, y, x, y):
-                    continue
-                if _is_wall(blocked, s, c, tol, x, y, r):
+                if quick:
+                    if not point_valid_sat(blocked, sat, s, c, tol, x, y):
+                        continue
+                    if _is_wall_near(blocked, s, c, tol, x, y, r, boxes):
+                        continue
+                elif not _ok(blocked, s, c, tol, x, y, x, y) or _is_wall(blocked, s, c, tol, x, y, r):
                     continue
                 out[n, 0] = x
                 out[n, 1] = y
