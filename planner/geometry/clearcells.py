@@ -59,10 +59,10 @@ def blocked_in(sat, r0, r1, q0, q1):
 
 
 @njit(cache=True)
-def _window_counts(blocked, k):
-    """Blocked cells in the (2k + 1)^2 window around each cell (clipped at the grid)."""
-    h, w = blocked.shape
-    sat = summed_area(blocked)
+def _window_counts(sat, k):
+    """Blocked cells in the (2k + 1)^2 window around each cell (clipped at the grid), from the
+    summed-area table of the blocked cells."""
+    h, w = sat.shape[0] - 1, sat.shape[1] - 1
     out = np.empty((h, w), dtype=np.int64)
     for r in range(h):
         r0, r1 = max(r - k, 0), min(r + k + 1, h)
@@ -72,20 +72,27 @@ def _window_counts(blocked, k):
     return out
 
 
-def clear_cells(blocked: np.ndarray, s: float, c: float, tol: float) -> np.ndarray:
-    """(H, W) bool, `clear` of the module docstring (all False at c <= tol)."""
+def clear_cells(
+    blocked: np.ndarray, s: float, c: float, tol: float, sat: np.ndarray | None = None
+) -> np.ndarray:
+    """(H, W) bool, `clear` of the module docstring (all False at c <= tol); `sat`, the
+    blocked cells' summed-area table, when the caller has it."""
     if c <= tol or blocked.size == 0:
         return np.zeros(blocked.shape, dtype=np.bool_)
     k = int(math.ceil(c / s)) + 1
-    return np.ascontiguousarray(_window_counts(np.ascontiguousarray(blocked, dtype=np.bool_), k) == 0)
+    if sat is None:
+        sat = summed_area(np.ascontiguousarray(blocked, dtype=np.bool_))
+    return np.ascontiguousarray(_window_counts(sat, k) == 0)
 
 
-def deep_cells(blocked: np.ndarray, s: float, c: float) -> np.ndarray:
+def deep_cells(blocked: np.ndarray, s: float, c: float, sat: np.ndarray | None = None) -> np.ndarray:
     """(H, W) bool, `deep` of the module docstring (all False below one cell of clearance)."""
     k = int(math.floor(c / s)) - 1
     if k < 0 or blocked.size == 0:
         return np.zeros(blocked.shape, dtype=np.bool_)
-    return np.ascontiguousarray(_window_counts(np.ascontiguousarray(blocked, dtype=np.bool_), k) > 0)
+    if sat is None:
+        sat = summed_area(np.ascontiguousarray(blocked, dtype=np.bool_))
+    return np.ascontiguousarray(_window_counts(sat, k) > 0)
 
 
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -96,7 +103,7 @@ def _cached(collision: Collision) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if got is None:
         blocked, s, c, tol = collision.arrays
         sat = summed_area(np.ascontiguousarray(blocked, dtype=np.bool_))
-        got = (clear_cells(blocked, s, c, tol), deep_cells(blocked, s, c), sat)
+        got = (clear_cells(blocked, s, c, tol, sat), deep_cells(blocked, s, c, sat), sat)
         _CACHE[collision] = got
     return got
 

@@ -86,9 +86,10 @@ def _local(pts, t, swap, ps, qs, p0, q0):
 
 
 @njit(cache=True)
-def _runs(lines, w, swap, step, reg_ptr):
+def _runs(lines, step, holds):
     """run[k, j]: how many sweep columns from k on (in direction `step`) keep lines[., j] as at
-    k and hold no registered point; 0 where cell (k, j) holds a point.
+    k and hold no registered point; 0 where cell (k, j) holds a point (`holds[k, j]`, in the
+    layout of `lines`, so both are read in memory order).
 
     A stretch of such columns shadows exactly what one column from its near edge to its far
     edge shadows (each blocked row's slope range only widens toward the near edge and toward
@@ -99,8 +100,7 @@ def _runs(lines, w, swap, step, reg_ptr):
     for kk in range(n_p):
         k = n_p - 1 - kk if step > 0 else kk
         for j in range(n_q):
-            cell = (j * w + k) if not swap else (k * w + j)
-            if reg_ptr[cell + 1] > reg_ptr[cell]:
+            if holds[k, j]:
                 run[k, j] = 0
                 continue
             nk = k + step
@@ -270,12 +270,21 @@ def might_see(blocked, blocked_t, run_xf, run_xb, run_yf, run_yb, s, c, pts, reg
 @njit(cache=True)
 def run_tables(blocked, blocked_t, reg_ptr):
     """The four `_runs` tables `might_see` takes."""
-    w = blocked.shape[1]
+    h, w = blocked.shape
+    holds = np.empty((h, w), dtype=np.bool_)  # cell (r, q) holds a registered point
+    holds_t = np.empty((w, h), dtype=np.bool_)
+    for r in range(h):
+        for q in range(w):
+            cell = r * w + q
+            holds[r, q] = reg_ptr[cell + 1] > reg_ptr[cell]
+    for q in range(w):
+        for r in range(h):
+            holds_t[q, r] = holds[r, q]
     return (
-        _runs(blocked_t, w, False, 1, reg_ptr),
-        _runs(blocked_t, w, False, -1, reg_ptr),
-        _runs(blocked, w, True, 1, reg_ptr),
-        _runs(blocked, w, True, -1, reg_ptr),
+        _runs(blocked_t, 1, holds_t),
+        _runs(blocked_t, -1, holds_t),
+        _runs(blocked, 1, holds),
+        _runs(blocked, -1, holds),
     )
 
 

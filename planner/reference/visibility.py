@@ -39,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.geometry.clearcells import blocked_in, point_deep, summed_area, tables
+from planner.geometry.clearcells import blocked_in, point_deep, sat_table, tables
 from planner.geometry.collision import _hits_open_box, segment_valid_compiled
 from planner.geometry.jit import njit
 from planner.problem import Problem
@@ -209,21 +209,22 @@ def _is_wall_near(blocked, s, c, tol, x, y, r, boxes):
 
 
 @njit(cache=True)
-def _bend_corners(blocked, deep, s, c, tol, r):
+def _bend_corners(blocked, deep, sat, s, c, tol, r):
     """Valid grown-cell corners that are not on a straight wall, in cell order (may repeat).
 
     Two cheap tests reject most corners before the kernel is asked, each only where the kernel
     would reject them too: the corner lies in a `deep` cell (`planner.geometry.clearcells`), or
     a blocked cell lies in the m x m block diagonally beyond the corner (offsets 1..m along both
     axes, m = max(1, floor(2 c / s - 1/2))), whose grown square then holds the corner strictly
-    inside, by at least min(c, 1.5 s) >> tol on both axes. Skipped at c <= `QUICK_MIN_C`."""
+    inside, by at least min(c, 1.5 s) >> tol on both axes. Skipped at c <= `QUICK_MIN_C`.
+    `sat` is the summed-area table of `blocked` (`planner.geometry.clearcells.sat_table`); the
+    point test (`point_valid_sat`) and the probes (`_is_wall_near`) give the kernel's answers."""
     h, w = blocked.shape
     out = np.empty((4 * int(blocked.sum()) + 1, 2))
     n = 0
     half = 0.5 * s + c
     quick = c > QUICK_MIN_C
     m = max(1, int(2.0 * c / s - 0.5))
-    sat = summed_area(blocked) if quick else np.zeros((1, 1), dtype=np.int64)
     span = int(2.0 * (c + r) / s) + 5  # rows (columns) `_is_wall_near` scans, at most
     boxes = np.empty((span * span, 4))
     for row in range(h):
@@ -276,7 +277,7 @@ def bend_corners(problem: Problem) -> np.ndarray:
     """(k, 2) valid grown-cell corners where a path may bend (module docstring), sorted."""
     blocked, s, c, tol = problem.collision.arrays
     deep = tables(problem.collision)[1]
-    pts = _bend_corners(blocked, deep, s, c, tol, probe_m(s, c, tol))
+    pts = _bend_corners(blocked, deep, sat_table(problem.collision), s, c, tol, probe_m(s, c, tol))
     return _one_of_each(pts, max(problem.grid.size_m))
 
 
