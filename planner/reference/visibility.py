@@ -22,8 +22,10 @@ The free space around p is read off eight probes, segments from p of length `pro
 gap between distinct lines of the corner lattice {k s - c, k s + c} (the map border lies on it
 too), so it sees exactly the grown cells whose boundary passes through p, and far longer than
 the kernel's tolerance; lines closer than a few tolerances are one line, as the kernel sees
-them. `bend_corners` computes them compiled; `bend_corners_reference` is the plain-numpy
-statement of the same rule, kept for tests.
+them. `bend_corners` computes them compiled, with the kernel's answers by cheaper means (the
+point test by the summed-area table, `point_valid_sat`; the probes against only the boxes near
+the corner, `_is_wall_near`); `bend_corners_reference` is the plain-numpy statement of the same
+rule, kept for tests.
 
 `visibility_graph` joins every pair of vertices (start and goal included) that see each other:
 the segment is valid for the exact kernel (`Collision.segments_valid`, one batch call for all
