@@ -86,9 +86,10 @@ def _local(pts, t, swap, ps, qs, p0, q0):
 
 
 @njit(cache=True)
-def _runs(lines, w, swap, step, reg_ptr):
+def _runs(lines, step, holds):
     """run[k, j]: how many sweep columns from k on (in direction `step`) keep lines[., j] as at
-    k and hold no registered point; 0 where cell (k, j) holds a point.
+    k and hold no registered point; 0 where cell (k, j) holds a point (`holds[k, j]`, in the
+    layout of `lines`, so both are read in memory order).
 
     A stretch of such columns shadows exactly what one column from its near edge to its far
     edge shadows (each blocked row's slope range only widens toward the near edge and toward
@@ -99,8 +100,7 @@ def _runs(lines, w, swap, step, reg_ptr):
     for kk in range(n_p):
         k = n_p - 1 - kk if step > 0 else kk
         for j in range(n_q):
-            cell = (j * w + k) if not swap else (k * w + j)
-            if reg_ptr[cell + 1] > reg_ptr[cell]:
+            if holds[k, j]:
                 run[k, j] = 0
                 continue
             nk = k + step
@@ -233,17 +233,18 @@ def _octant(lines, run, w, swap, ps, qs, p0, q0, s, c, pts, reg_ptr, reg_idx, v,
 
 
 @njit(cache=True)
-def might_see(blocked, blocked_t, runs, s, c, pts, reg_ptr, reg_idx, v, stamp, mark, out, stack, gx, gy,
-              reach):
+def might_see(blocked, blocked_t, run_xf, run_xb, run_yf, run_yb, s, c, pts, reg_ptr, reg_idx, v, stamp, mark,
+              out, stack, gx, gy, reach):
     """Write to `out` the indices of every point that pts[v] might see; returns their count.
 
-    `blocked_t` is `blocked.T` (contiguous), `runs` the four `_runs` tables (x forward, x
-    backward, y forward, y backward), `reg_ptr, reg_idx` come from `register_points`, `mark` is
-    a per-point scratch array (a point is reported once per distinct `stamp`) and `stack` a
-    (k, 3) scratch array. Only points t with |v t| + |t g| <= `reach` for the point g = (gx, gy)
-    are wanted (inf: all): a sweep along an axis stops where even the distance along that axis
-    exceeds it. Never misses a wanted point the exact kernel lets pts[v] see (module
-    docstring); may report some it does not.
+    `blocked_t` is `blocked.T` (contiguous), `run_xf, run_xb, run_yf, run_yb` the four `_runs`
+    tables (x forward, x backward, y forward, y backward; four arrays, not a tuple, so the call
+    has argument types the ahead-of-time module lists), `reg_ptr, reg_idx` come from
+    `register_points`, `mark` is a per-point scratch array (a point is reported once per
+    distinct `stamp`) and `stack` a (k, 3) scratch array. Only points t with |v t| + |t g| <=
+    `reach` for the point g = (gx, gy) are wanted (inf: all): a sweep along an axis stops where
+    even the distance along that axis exceeds it. Never misses a wanted point the exact kernel
+    lets pts[v] see (module docstring); may report some it does not.
     """
     w = blocked.shape[1]
     x0 = pts[v, 0]
@@ -256,10 +257,12 @@ def might_see(blocked, blocked_t, runs, s, c, pts, reg_ptr, reg_idx, v, stamp, m
         p_g = ps * ((gy - y0) if octant >= 4 else (gx - x0))
         max_depth = 0.5 * (reach + p_g)
         if octant >= 4:  # sweep along y
-            nout = _octant(blocked, runs[2 + octant % 2], w, True, ps, qs, y0, x0, s, c, pts, reg_ptr,
+            run = run_yf if octant % 2 == 0 else run_yb
+            nout = _octant(blocked, run, w, True, ps, qs, y0, x0, s, c, pts, reg_ptr,
                            reg_idx, v, stamp, mark, out, nout, stack, max_depth)
         else:  # sweep along x
-            nout = _octant(blocked_t, runs[octant % 2], w, False, ps, qs, x0, y0, s, c, pts, reg_ptr,
+            run = run_xf if octant % 2 == 0 else run_xb
+            nout = _octant(blocked_t, run, w, False, ps, qs, x0, y0, s, c, pts, reg_ptr,
                            reg_idx, v, stamp, mark, out, nout, stack, max_depth)
     return nout
 
@@ -267,12 +270,21 @@ def might_see(blocked, blocked_t, runs, s, c, pts, reg_ptr, reg_idx, v, stamp, m
 @njit(cache=True)
 def run_tables(blocked, blocked_t, reg_ptr):
     """The four `_runs` tables `might_see` takes."""
-    w = blocked.shape[1]
+    h, w = blocked.shape
+    holds = np.empty((h, w), dtype=np.bool_)  # cell (r, q) holds a registered point
+    holds_t = np.empty((w, h), dtype=np.bool_)
+    for r in range(h):
+        for q in range(w):
+            cell = r * w + q
+            holds[r, q] = reg_ptr[cell + 1] > reg_ptr[cell]
+    for q in range(w):
+        for r in range(h):
+            holds_t[q, r] = holds[r, q]
     return (
-        _runs(blocked_t, w, False, 1, reg_ptr),
-        _runs(blocked_t, w, False, -1, reg_ptr),
-        _runs(blocked, w, True, 1, reg_ptr),
-        _runs(blocked, w, True, -1, reg_ptr),
+        _runs(blocked_t, 1, holds_t),
+        _runs(blocked_t, -1, holds_t),
+        _runs(blocked, 1, holds),
+        _runs(blocked, -1, holds),
     )
 
 
@@ -297,7 +309,7 @@ class Sightlines:
         """Indices of the points pts[v] might see (a superset of what the kernel accepts),
         among those t with |v t| + |t goal| <= reach."""
         self._stamp += 1
-        m = might_see(self.blocked, self.blocked_t, self.runs, self.s, self.c, self.points, self.reg_ptr,
+        m = might_see(self.blocked, self.blocked_t, *self.runs, self.s, self.c, self.points, self.reg_ptr,
                       self.reg_idx, v, self._stamp, self._mark, self._out, self._stack, float(goal[0]),
                       float(goal[1]), float(reach))
         return self._out[:m].copy()
