@@ -3,7 +3,9 @@
 A* and Theta* ask the exact kernel (`planner.geometry.collision`) the same few questions at every cell:
 is the centre a valid point, and is the unit move to a neighbour's centre a valid segment?
 Those answers depend only on which cells near the move are blocked, and on integer offsets,
-so they can be read off a Chebyshev (chessboard) distance transform instead.
+so they can be read off the Chebyshev (chessboard) distance D to the nearest blocked cell
+instead: for the moves, as box counts of a summed-area table (`_fill_moves`); for the centres,
+from a distance transform (`centres_valid`).
 
 In cell units, with the move's start centre A at the origin and direction d (each component
 -1, 0 or 1; d = 0 is the point test), a blocked cell at integer offset q has the open grown box
@@ -195,17 +197,118 @@ def _pack(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     return flat.reshape(-1, 2), at
 
 
+@njit(cache=True, inline="always")
+def _any_within(sat, r, c, radius):
+    """A blocked cell within Chebyshev distance `radius` of padded cell (r, c), read from the
+    summed-area table `sat` of the padded image (the box must lie inside it)."""
+    r0, r1, c0, c1 = r - radius, r + radius + 1, c - radius, c + radius + 1
+    return sat[r1, c1] - sat[r0, c1] - sat[r1, c0] + sat[r0, c0] > 0
+
+
+@njit(cache=True, inline="always")
+def _cell_moves(
+    bpad, sat, pr, pc, r, col, moves, check, core, low, ring, hit, hit_at, amb, amb_at, kblocked, s, c, tol
+):
+    """(the move bits of free padded cell (pr, pc), grid cell (r, col); the kernel calls it took):
+    the no-corner-cutting rules, then (when `check`) the offset classes of each move, the
+    ambiguous ones decided by the exact kernel. With `check`, the cell has no blocked cell
+    within the smallest core `low` (`_fill_moves` settled those)."""
+    bits = 0
+    calls = 0
+    for k in range(moves.shape[0]):
+        dc, dr = moves[k, 0], moves[k, 1]
+        if bpad[pr + dr, pc + dc]:
+            continue
+        if dc != 0 and dr != 0 and (bpad[pr, pc + dc] or bpad[pr + dr, pc]):
+            continue  # no corner cutting
+        if check:
+            ck = core[k]
+            if (ck > low and _any_within(sat, pr, pc, ck)) or _any_within(sat, pr + dr, pc + dc, ck):
+                continue  # D <= core at A or at B
+            bad = False
+            for q in range(hit_at[k], hit_at[k + 1]):
+                if bpad[pr + hit[q, 1], pc + hit[q, 0]]:
+                    bad = True
+                    break
+            if bad:
+                continue
+            unsure = ring[k] and (
+                _any_within(sat, pr, pc, ck + 1) or _any_within(sat, pr + dr, pc + dc, ck + 1)
+            )  # D == core + 1 at A or at B
+            if not unsure:
+                for q in range(amb_at[k], amb_at[k + 1]):
+                    if bpad[pr + amb[q, 1], pc + amb[q, 0]]:
+                        unsure = True
+                        break
+            if unsure:  # within the margin: the kernel decides, on A*'s old endpoints
+                ax = (col + 0.5) * s
+                ay = (r + 0.5) * s
+                calls += 1
+                if not segment_valid_compiled(kblocked, s, c, tol, ax, ay, ax + dc * s, ay + dr * s):
+                    continue
+        bits |= 1 << k
+    return bits, calls
+
+
+@njit(cache=True, inline="always")
+def _put(ok, mask, packed, r, col, bits):
+    """Write one cell's move bits into the packed image or the (H, W, n) table."""
+    if packed:
+        mask[r, col] = bits
+    else:
+        for k in range(ok.shape[2]):
+            ok[r, col, k] = (bits >> k) & 1
+
+
+@njit(cache=True)
+def _far_pass(bpad, sat, pad, far, low, full, packed, ok, mask, todo):
+    """`_fill_moves`' first pass: every move of a cell with no blocked cell within `far`; the
+    free cells with none within `low` listed in `todo` (row * W + col) for the move-by-move
+    pass; returns how many. Row by row, each cell's box count at both radii is the difference
+    of two running column counts of the row band (two rows of the summed-area table)."""
+    h = bpad.shape[0] - 2 * pad
+    w = bpad.shape[1] - 2 * pad
+    band_far = np.empty(bpad.shape[1] + 1, dtype=sat.dtype)  # blocked cells per column prefix in the band
+    band_low = np.empty(bpad.shape[1] + 1, dtype=sat.dtype)
+    m = 0
+    for r in range(h):
+        pr = r + pad
+        top, bottom = sat[pr - far], sat[pr + far + 1]
+        top_low, bottom_low = sat[pr - low], sat[pr + low + 1]
+        for j in range(band_far.shape[0]):
+            band_far[j] = bottom[j] - top[j]
+            band_low[j] = bottom_low[j] - top_low[j]
+        row = bpad[pr]
+        for col in range(w):
+            pc = col + pad
+            if band_far[pc + far + 1] - band_far[pc - far] == 0:  # D > far
+                if packed:
+                    mask[r, col] = full
+                else:
+                    ok[r, col, :] = True
+            elif not row[pc] and band_low[pc + low + 1] - band_low[pc - low] == 0:  # D > low
+                todo[m] = r * w + col
+                m += 1
+    return m
+
+
 @njit(cache=True)
 def _fill_moves(
-    bpad, dist, pad, moves, check, core, ring, hit, hit_at, amb, amb_at, kblocked, s, c, tol, far,
+    bpad, sat, pad, moves, check, core, ring, hit, hit_at, amb, amb_at, kblocked, s, c, tol, far,
     packed=False,
 ):
     """The (H, W, n) move table: the no-corner-cutting rules, then (when `check`) the offset
-    classes of `classify_offsets` per move; ambiguous moves go to the exact kernel.
+    classes of `classify_offsets` per move (`_cell_moves`).
 
-    A cell whose distance to the nearest blocked cell exceeds `far` (when `check`: beyond every
-    move's step, core + 1 and every hit or ambiguous offset, plus one) has no blocked cell
-    anywhere a move's classes look, so all its moves are valid without reading them.
+    The Chebyshev distance D of a cell to the nearest blocked one is only compared with a few
+    radii (D <= core, D == core + 1, D > far), so each comparison is a box count of the
+    summed-area table `sat` of the padded image `bpad` (`summed_area`): one pass to build
+    instead of a two-pass distance transform. A cell with a blocked cell within the smallest core
+    has no valid move; a cell with none within `far` (when `check`: beyond every move's step,
+    core + 1 and every hit or ambiguous offset, plus one) has no blocked cell anywhere a move's
+    classes look, so all its moves are valid without reading them (`_far_pass` settles both
+    kinds in one sweep). Only the cells in between (2 % of Nav2's warehouse map at c = 0.25 m)
+    are read move by move.
 
     `packed`: the same answers as an (H, W) uint8 image instead, bit k for move k (n <= 8), one
     byte per cell instead of n; the (H, W, n) table is then empty."""
@@ -215,69 +318,33 @@ def _fill_moves(
     ok = np.zeros((0, 0, n) if packed else (h, w, n), dtype=np.bool_)
     mask = np.zeros((h, w) if packed else (0, 0), dtype=np.uint8)
     full = (1 << n) - 1
+    low = core.min() if n > 0 else 0
+    if not check:  # every free cell, the no-corner-cutting rules alone
+        for r in range(h):
+            for col in range(w):
+                if not bpad[r + pad, col + pad]:
+                    bits, _ = _cell_moves(
+                        bpad, sat, r + pad, col + pad, r, col, moves, check, core, low, ring, hit, hit_at,
+                        amb, amb_at, kblocked, s, c, tol,
+                    )
+                    _put(ok, mask, packed, r, col, bits)
+        return ok, mask, 0
+    todo = np.empty(h * w, dtype=np.int64)  # the cells left (only the pages used are touched)
+    m = _far_pass(bpad, sat, pad, far, low, full, packed, ok, mask, todo)
     kernel_calls = 0
-    for r in range(h):
-        pr = r + pad
-        for col in range(w):
-            pc = col + pad
-            if bpad[pr, pc]:
-                continue
-            if check and dist[pr, pc] > far:
-                if packed:
-                    mask[r, col] = full
-                else:
-                    ok[r, col, :] = True
-                continue
-            bits = 0
-            for k in range(n):
-                dc, dr = moves[k, 0], moves[k, 1]
-                if bpad[pr + dr, pc + dc]:
-                    continue
-                if dc != 0 and dr != 0 and (bpad[pr, pc + dc] or bpad[pr + dr, pc]):
-                    continue  # no corner cutting
-                if not check:
-                    if packed:
-                        bits |= 1 << k
-                    else:
-                        ok[r, col, k] = True
-                    continue
-                da, db = dist[pr, pc], dist[pr + dr, pc + dc]
-                if da <= core[k] or db <= core[k]:
-                    continue
-                bad = False
-                for q in range(hit_at[k], hit_at[k + 1]):
-                    if bpad[pr + hit[q, 1], pc + hit[q, 0]]:
-                        bad = True
-                        break
-                if bad:
-                    continue
-                unsure = ring[k] and (da == core[k] + 1 or db == core[k] + 1)
-                if not unsure:
-                    for q in range(amb_at[k], amb_at[k + 1]):
-                        if bpad[pr + amb[q, 1], pc + amb[q, 0]]:
-                            unsure = True
-                            break
-                if unsure:  # within the margin: the kernel decides, on A*'s old endpoints
-                    ax = (col + 0.5) * s
-                    ay = (r + 0.5) * s
-                    bx, by = ax + dc * s, ay + dr * s
-                    good = segment_valid_compiled(kblocked, s, c, tol, ax, ay, bx, by)
-                    kernel_calls += 1
-                else:
-                    good = True
-                if not good:
-                    continue
-                if packed:
-                    bits |= 1 << k
-                else:
-                    ok[r, col, k] = True
-            if packed:
-                mask[r, col] = bits
+    for t in range(m):
+        r, col = todo[t] // w, todo[t] % w
+        bits, calls = _cell_moves(
+            bpad, sat, r + pad, col + pad, r, col, moves, check, core, low, ring, hit, hit_at, amb, amb_at,
+            kblocked, s, c, tol,
+        )
+        kernel_calls += calls
+        _put(ok, mask, packed, r, col, bits)
     return ok, mask, kernel_calls
 
 
 def _prepare(col: Collision, moves: np.ndarray, check: bool) -> tuple:
-    """bpad, dist, pad, then what `_fill_moves` takes after `moves` and `check`."""
+    """bpad, its summed-area table, pad, then what `_fill_moves` takes after `moves` and `check`."""
     kblocked, s, c, tol = col.arrays
     if check and not decidable(col):
         raise ValueError(f"cells of {s:g} m are too small for the decision margin")
@@ -285,19 +352,18 @@ def _prepare(col: Collision, moves: np.ndarray, check: bool) -> tuple:
         delta = margin_m(col)
         classes = [classify_offsets((int(dc), int(dr)), s, c, tol, delta) for dc, dr in moves]
         pad = max(cls.core for cls in classes) + 4
-        bpad, dist = padded_distance(col.grid.blocked, pad)
     else:  # the corner-cutting rules alone: no distances needed
         classes = [OffsetClasses(-1, False, np.zeros((0, 2), np.int64), np.zeros((0, 2), np.int64))]
         pad = 1
-        bpad = np.ones((col.grid.height + 2, col.grid.width + 2), dtype=bool)
-        bpad[1:-1, 1:-1] = col.grid.blocked
-        dist = np.zeros((1, 1), dtype=np.int32)
+    bpad = np.ones((col.grid.height + 2 * pad, col.grid.width + 2 * pad), dtype=bool)
+    bpad[pad:-pad, pad:-pad] = col.grid.blocked
+    sat = summed_area(bpad) if check else np.zeros((1, 1), dtype=np.int32)
     hit, hit_at = _pack([cls.hit for cls in classes])
     amb, amb_at = _pack([cls.ambiguous for cls in classes])
     core = np.array([cls.core for cls in classes], dtype=np.int64)
     ring = np.array([cls.ring_ambiguous for cls in classes], dtype=np.bool_)
     far = _far_radius(moves, core, hit, amb)
-    return bpad, dist, pad, core, ring, hit, hit_at, amb, amb_at, kblocked, s, c, tol, far
+    return bpad, sat, pad, core, ring, hit, hit_at, amb, amb_at, kblocked, s, c, tol, far
 
 
 def moves_table(col: Collision, moves: np.ndarray, check: bool) -> tuple[np.ndarray, int]:
@@ -307,8 +373,8 @@ def moves_table(col: Collision, moves: np.ndarray, check: bool) -> tuple[np.ndar
     with `check` its segment must also be valid for the exact kernel `col` (its grid and clearance).
     """
     moves = np.ascontiguousarray(moves, dtype=np.int64)
-    bpad, dist, pad, *rest = _prepare(col, moves, check)
-    ok, _, calls = _fill_moves(bpad, dist, pad, moves, check, *rest, False)
+    bpad, sat, pad, *rest = _prepare(col, moves, check)
+    ok, _, calls = _fill_moves(bpad, sat, pad, moves, check, *rest, False)
     return ok, calls
 
 
@@ -318,8 +384,8 @@ def moves_mask(col: Collision, moves: np.ndarray) -> tuple[np.ndarray, int]:
     moves = np.ascontiguousarray(moves, dtype=np.int64)
     if len(moves) > 8:
         raise ValueError(f"a packed move table holds at most 8 moves, got {len(moves)}")
-    bpad, dist, pad, *rest = _prepare(col, moves, True)
-    _, mask, calls = _fill_moves(bpad, dist, pad, moves, True, *rest, True)
+    bpad, sat, pad, *rest = _prepare(col, moves, True)
+    _, mask, calls = _fill_moves(bpad, sat, pad, moves, True, *rest, True)
     return mask, calls
 
 

@@ -114,6 +114,61 @@ def _octile(r, c, gr, gc):
     return (hi - lo) + lo * SQRT2
 
 
+@njit(cache=True, inline="always")
+def _before(hf, hg, i, j):
+    """Heap order: entry i before entry j (f ascending, then g descending)."""
+    return hf[i] < hf[j] or (hf[i] == hf[j] and hg[i] > hg[j])
+
+
+@njit(cache=True, inline="always")
+def _swap(hf, hg, hv, hm, ha, hb, i, j):
+    for fa in (hf, hg):
+        fa[i], fa[j] = fa[j], fa[i]
+    for ia in (hv, hm, ha, hb):
+        ia[i], ia[j] = ia[j], ia[i]
+
+
+@njit(cache=True, inline="always")
+def _move(hf, hg, hv, hm, ha, hb, src, dst):
+    hf[dst], hg[dst] = hf[src], hg[src]
+    hv[dst], hm[dst], ha[dst], hb[dst] = hv[src], hm[src], ha[src], hb[src]
+
+
+@njit(cache=True, inline="always")
+def _sift_down(hf, hg, hv, hm, ha, hb, size):
+    """Restore the heap order of the first `size` entries after the root was replaced."""
+    i = 0
+    while True:
+        child = 2 * i + 1
+        if child >= size:
+            break
+        if child + 1 < size and _before(hf, hg, child + 1, child):
+            child += 1
+        if not _before(hf, hg, child, i):
+            break
+        _swap(hf, hg, hv, hm, ha, hb, i, child)
+        i = child
+
+
+@njit(cache=True, inline="always")
+def _sift_up(hf, hg, hv, hm, ha, hb, j):
+    """Restore the heap order after entry j was added at the end."""
+    while j > 0:
+        p = (j - 1) // 2
+        if not _before(hf, hg, j, p):
+            break
+        _swap(hf, hg, hv, hm, ha, hb, j, p)
+        j = p
+
+
+@njit(cache=True, inline="always")
+def _grown(a, size):
+    """A copy of `a` twice as long, its first `size` entries kept."""
+    b = np.empty(2 * len(a), dtype=a.dtype)
+    b[:size] = a[:size]
+    return b
+
+
 @njit(cache=True)
 def _scan_straight(mask, w, y, d, goal):
     """From y (not itself tested) along straight d: (the first jump point or the goal, steps),
@@ -129,24 +184,24 @@ def _scan_straight(mask, w, y, d, goal):
 
 
 @njit(cache=True)
-def _search(mask, start, goal):
-    """Jump points from start to goal (cell indices row * W + col), or an empty array."""
+def _search(mask, start, goal, na1, nb, parent, done):
+    """Jump points from start to goal (cell indices row * W + col), or an empty array.
+
+    Per cell, given zeroed (na1, nb, done) and any parent (`jump_path` allocates them, so that
+    only the pages of the cells the search reaches are ever written): the best cost so far as
+    straight moves + 1 (0: not reached) and diagonal moves, the parent jump point, and the
+    successor directions already expanded."""
     h, w = mask.shape
     flat = mask.ravel()
-    n = h * w
-    na = np.full(n, -1, dtype=np.int64)  # best cost so far: straight moves ...
-    nb = np.zeros(n, dtype=np.int64)  # ... and diagonal moves
-    parent = np.full(n, -1, dtype=np.int64)
-    done = np.zeros(n, dtype=np.uint8)  # successor directions already expanded
-    cap = 1024
+    cap = 1024  # the heap: keys f and g (`_before`); entry: cell, successor mask, its (a, b)
     hf = np.empty(cap)
     hg = np.empty(cap)
     hv = np.empty(cap, dtype=np.int64)
-    hm = np.empty(cap, dtype=np.int64)  # successor mask of the entry
+    hm = np.empty(cap, dtype=np.int64)
     ha = np.empty(cap, dtype=np.int64)
     hb = np.empty(cap, dtype=np.int64)
     gr, gc = goal // w, goal % w
-    na[start], nb[start] = 0, 0
+    na1[start], nb[start] = 1, 0
     parent[start] = start
     hf[0] = _octile(start // w, start % w, gr, gc)
     hg[0] = 0.0
@@ -156,25 +211,9 @@ def _search(mask, start, goal):
     while size > 0:
         node, m_in, a0, b0 = hv[0], hm[0], ha[0], hb[0]
         size -= 1
-        hf[0], hg[0], hv[0], hm[0], ha[0], hb[0] = hf[size], hg[size], hv[size], hm[size], ha[size], hb[size]
-        i = 0
-        while True:  # sift down: f ascending, then g descending
-            child = 2 * i + 1
-            if child >= size:
-                break
-            if child + 1 < size and (
-                hf[child + 1] < hf[child] or (hf[child + 1] == hf[child] and hg[child + 1] > hg[child])
-            ):
-                child += 1
-            if hf[child] < hf[i] or (hf[child] == hf[i] and hg[child] > hg[i]):
-                for fa in (hf, hg):
-                    fa[i], fa[child] = fa[child], fa[i]
-                for ia in (hv, hm, ha, hb):
-                    ia[i], ia[child] = ia[child], ia[i]
-                i = child
-            else:
-                break
-        if a0 != na[node] or b0 != nb[node]:
+        _move(hf, hg, hv, hm, ha, hb, size, 0)
+        _sift_down(hf, hg, hv, hm, ha, hb, size)
+        if a0 + 1 != na1[node] or b0 != nb[node]:
             continue  # a better entry reached this cell
         todo = m_in & ~done[node] & flat[node]
         if node == goal:
@@ -214,42 +253,25 @@ def _search(mask, start, goal):
                 ya, yb = a0, b0 + steps
                 ymask = (1 << d) | (1 << ((d + 7) % 8)) | (1 << ((d + 1) % 8)) | _forced(flat, w, y, d)
             g = ya + yb * SQRT2
-            if na[y] >= 0:
-                if ya == na[y] and yb == nb[y]:
+            if na1[y] > 0:
+                if ya + 1 == na1[y] and yb == nb[y]:
                     if (ymask & ~done[y]) == 0:
                         continue
-                elif g >= na[y] + nb[y] * SQRT2:
+                elif g >= (na1[y] - 1) + nb[y] * SQRT2:
                     continue
                 else:
                     done[y] = 0
-            if not (ya == na[y] and yb == nb[y]):
-                na[y], nb[y] = ya, yb
+            if not (ya + 1 == na1[y] and yb == nb[y]):
+                na1[y], nb[y] = ya + 1, yb
                 parent[y] = node
-            if size == cap:
-                cap *= 2
-                hf2, hg2 = np.empty(cap), np.empty(cap)
-                hv2 = np.empty(cap, dtype=np.int64)
-                hm2 = np.empty(cap, dtype=np.int64)
-                ha2 = np.empty(cap, dtype=np.int64)
-                hb2 = np.empty(cap, dtype=np.int64)
-                hf2[:size], hg2[:size] = hf[:size], hg[:size]
-                hv2[:size], hm2[:size], ha2[:size], hb2[:size] = hv[:size], hm[:size], ha[:size], hb[:size]
-                hf, hg, hv, hm, ha, hb = hf2, hg2, hv2, hm2, ha2, hb2
-            j = size
-            hf[j] = g + _octile(y // w, y % w, gr, gc)
-            hg[j] = g
-            hv[j], hm[j], ha[j], hb[j] = y, ymask, ya, yb
+            if size == len(hf):
+                hf, hg = _grown(hf, size), _grown(hg, size)
+                hv, hm, ha, hb = _grown(hv, size), _grown(hm, size), _grown(ha, size), _grown(hb, size)
+            hf[size] = g + _octile(y // w, y % w, gr, gc)
+            hg[size] = g
+            hv[size], hm[size], ha[size], hb[size] = y, ymask, ya, yb
+            _sift_up(hf, hg, hv, hm, ha, hb, size)
             size += 1
-            while j > 0:  # sift up
-                p = (j - 1) // 2
-                if hf[j] < hf[p] or (hf[j] == hf[p] and hg[j] > hg[p]):
-                    for fa in (hf, hg):
-                        fa[j], fa[p] = fa[p], fa[j]
-                    for ia in (hv, hm, ha, hb):
-                        ia[j], ia[p] = ia[p], ia[j]
-                    j = p
-                else:
-                    break
     if not found:
         return np.empty(0, dtype=np.int64)
     return _unfold(parent, start, goal, w)
@@ -290,4 +312,7 @@ def jump_path(moves: np.ndarray, start: int, goal: int) -> np.ndarray:
     (`pack_moves`), start and goal included; empty when the goal cannot be reached."""
     if start == goal:
         return np.array([start], dtype=np.int64)
-    return _search(np.ascontiguousarray(moves, dtype=np.uint8), int(start), int(goal))
+    mask = np.ascontiguousarray(moves, dtype=np.uint8)
+    n = mask.size  # numpy's zeros come from calloc: untouched pages cost nothing
+    na1, nb, done = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.uint8)
+    return _search(mask, int(start), int(goal), na1, nb, np.empty(n, dtype=np.int64), done)

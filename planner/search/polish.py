@@ -31,24 +31,29 @@ def _dist(ax, ay, bx, by):
     return math.sqrt((ax - bx) ** 2 + (ay - by) ** 2)
 
 
+@njit(cache=True, inline="always")
+def _next_kept(keep, i):
+    """The first kept vertex after vertex i (the goal, the last one, is always kept)."""
+    nxt = i + 1
+    while not keep[nxt]:
+        nxt += 1
+    return nxt
+
+
 @njit(cache=True)
 def _pull(pts, keep, blocked, sat, s, c, tol):
     """Drop interior vertices whose neighbours (among the kept ones) see each other; True when
     one was dropped."""
     changed = False
-    n = pts.shape[0]
-    prev = 0
-    for i in range(1, n - 1):
-        if not keep[i]:
-            continue
-        nxt = i + 1
-        while not keep[nxt]:
-            nxt += 1
+    prev, i = 0, _next_kept(keep, 0)
+    while i < pts.shape[0] - 1:
+        nxt = _next_kept(keep, i)
         if segment_valid_sat(blocked, sat, s, c, tol, pts[prev, 0], pts[prev, 1], pts[nxt, 0], pts[nxt, 1]):
             keep[i] = False
             changed = True
         else:
             prev = i
+        i = nxt
     return changed
 
 
@@ -57,17 +62,12 @@ def _shift(pts, keep, blocked, sat, s, c, tol, radius):
     """Move each kept interior vertex to its best valid fine cell centre within `radius` cells;
     True when one moved."""
     changed = False
-    n = pts.shape[0]
     h, w = blocked.shape
     side = 2 * radius + 1
     cand = np.empty((side * side, 3))
-    prev = 0
-    for i in range(1, n - 1):
-        if not keep[i]:
-            continue
-        nxt = i + 1
-        while not keep[nxt]:
-            nxt += 1
+    prev, i = 0, _next_kept(keep, 0)
+    while i < pts.shape[0] - 1:
+        nxt = _next_kept(keep, i)
         ax, ay, bx, by = pts[prev, 0], pts[prev, 1], pts[nxt, 0], pts[nxt, 1]
         now = _dist(ax, ay, pts[i, 0], pts[i, 1]) + _dist(pts[i, 0], pts[i, 1], bx, by)
         ci, cj = int(pts[i, 0] / s), int(pts[i, 1] / s)
@@ -92,7 +92,7 @@ def _shift(pts, keep, blocked, sat, s, c, tol, radius):
                     pts[i, 0], pts[i, 1] = x, y
                     changed = True
                     break
-        prev = i
+        prev, i = i, nxt
     return changed
 
 
@@ -101,6 +101,8 @@ def polish(pts: np.ndarray, arrays: tuple, sat: np.ndarray, radius: int, passes:
     kernel's (blocked, s, c, tol) and `sat` the summed-area table of its blocked cells."""
     blocked, s, c, tol = arrays
     out = np.array(pts, dtype=np.float64)
+    if len(out) < 3:  # no interior vertex
+        return out
     keep = np.ones(len(out), dtype=np.bool_)
     for _ in range(passes):
         pulled = _pull(out, keep, blocked, sat, s, c, tol)
