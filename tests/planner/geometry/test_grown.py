@@ -212,3 +212,29 @@ def test_summed_area_counts_blocked_cells():
             ref[1:, 1:] = b.cumsum(axis=0, dtype=dtype).cumsum(axis=1, dtype=dtype)
             got = summed_area(b, dtype)
             assert got.dtype == dtype and np.array_equal(got, ref)
+
+
+@pytest.mark.parametrize("shape", [(1, 1), (1, 9), (9, 1), (3, 3), (31, 44)])
+@pytest.mark.parametrize("kind", ["empty", "full", "pillars"])
+def test_packed_mask_equals_the_reference_on_odd_grids(shape: tuple[int, int], kind: str):
+    """`_fill_moves`' sweep settles far cells (all moves) and cells within the core (none) at once
+    and reads the rest move by move, some through the kernel. On one-cell, one-row, empty and
+    full grids, and at clearances on and beside the touch boundaries (where the kernel is asked),
+    the packed image is the reference table packed, with the bool table's kernel calls."""
+    from planner.geometry.grown import moves_mask
+    from planner.search.jump import pack_moves
+
+    rng = np.random.default_rng(sum(shape))
+    b = np.zeros(shape, dtype=bool) if kind != "full" else np.ones(shape, dtype=bool)
+    if kind == "pillars":
+        b[rng.integers(0, shape[0], 5), rng.integers(0, shape[1], 5)] = True
+    asked = 0
+    for c_cells in (0.6, 1.0 + TOL + 1e-10, 1.5 + TOL + 1e-10, 1.5 + TOL - 1e-10, 2.5, 4.0):
+        col = Collision(Grid(b), c_cells)
+        ok, calls = moves_table(col, MOVES, True)
+        mask, mask_calls = moves_mask(col, MOVES)
+        assert np.array_equal(ok, _reference_table(col))
+        assert np.array_equal(mask, pack_moves(ok)) and mask_calls == calls
+        asked += calls
+    if kind == "pillars" and min(shape) > 3:
+        assert asked > 0  # the kernel's pass ran
