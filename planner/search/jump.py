@@ -169,6 +169,14 @@ def _grown(a, size):
     return b
 
 
+@njit(cache=True, inline="always")
+def _reached(where, ids, reached, y):
+    """Cell y is among the first `reached` cells of the sparse set (`where` may hold anything
+    at the other cells: the check reads only entries that were written)."""
+    k = where[y]
+    return 0 <= k < reached and ids[k] == y
+
+
 @njit(cache=True)
 def _scan_straight(mask, w, y, d, goal):
     """From y (not itself tested) along straight d: (the first jump point or the goal, steps),
@@ -184,15 +192,23 @@ def _scan_straight(mask, w, y, d, goal):
 
 
 @njit(cache=True)
-def _search(mask, start, goal, na1, nb, parent, done):
+def _search(mask, start, goal):
     """Jump points from start to goal (cell indices row * W + col), or an empty array.
 
-    Per cell, given zeroed (na1, nb, done) and any parent (`jump_path` allocates them, so that
-    only the pages of the cells the search reaches are ever written): the best cost so far as
-    straight moves + 1 (0: not reached) and diagonal moves, the parent jump point, and the
-    successor directions already expanded."""
+    Per cell: the best cost so far as straight moves `na` and diagonal moves `nb`, the parent
+    jump point, and the successor directions already expanded (`done`). None of these arrays is
+    initialised (on Nav2's warehouse map zeroing them cost more than a third of the search):
+    a cell's entries are valid once it is in the sparse set (`where`, `ids`, `_reached`), which
+    holds the few cells the search reaches, so only their pages are ever written."""
     h, w = mask.shape
     flat = mask.ravel()
+    n = h * w
+    na = np.empty(n, dtype=np.int64)
+    nb = np.empty(n, dtype=np.int64)
+    parent = np.empty(n, dtype=np.int64)
+    done = np.empty(n, dtype=np.uint8)
+    where = np.empty(n, dtype=np.int64)
+    ids = np.empty(1024, dtype=np.int64)
     cap = 1024  # the heap: keys f and g (`_before`); entry: cell, successor mask, its (a, b)
     hf = np.empty(cap)
     hg = np.empty(cap)
@@ -201,7 +217,8 @@ def _search(mask, start, goal, na1, nb, parent, done):
     ha = np.empty(cap, dtype=np.int64)
     hb = np.empty(cap, dtype=np.int64)
     gr, gc = goal // w, goal % w
-    na1[start], nb[start] = 1, 0
+    where[start], ids[0], reached = 0, start, 1
+    na[start], nb[start], done[start] = 0, 0, 0
     parent[start] = start
     hf[0] = _octile(start // w, start % w, gr, gc)
     hg[0] = 0.0
@@ -213,7 +230,7 @@ def _search(mask, start, goal, na1, nb, parent, done):
         size -= 1
         _move(hf, hg, hv, hm, ha, hb, size, 0)
         _sift_down(hf, hg, hv, hm, ha, hb, size)
-        if a0 + 1 != na1[node] or b0 != nb[node]:
+        if a0 != na[node] or b0 != nb[node]:
             continue  # a better entry reached this cell
         todo = m_in & ~done[node] & flat[node]
         if node == goal:
@@ -253,16 +270,22 @@ def _search(mask, start, goal, na1, nb, parent, done):
                 ya, yb = a0, b0 + steps
                 ymask = (1 << d) | (1 << ((d + 7) % 8)) | (1 << ((d + 1) % 8)) | _forced(flat, w, y, d)
             g = ya + yb * SQRT2
-            if na1[y] > 0:
-                if ya + 1 == na1[y] and yb == nb[y]:
+            if _reached(where, ids, reached, y):
+                if ya == na[y] and yb == nb[y]:
                     if (ymask & ~done[y]) == 0:
                         continue
-                elif g >= (na1[y] - 1) + nb[y] * SQRT2:
+                elif g >= na[y] + nb[y] * SQRT2:
                     continue
-                else:
+                else:  # a better cost: forget what was expanded
                     done[y] = 0
-            if not (ya + 1 == na1[y] and yb == nb[y]):
-                na1[y], nb[y] = ya + 1, yb
+                    na[y], nb[y] = ya, yb
+                    parent[y] = node
+            else:
+                if reached == len(ids):
+                    ids = _grown(ids, reached)
+                where[y], ids[reached] = reached, y
+                reached += 1
+                na[y], nb[y], done[y] = ya, yb, 0
                 parent[y] = node
             if size == len(hf):
                 hf, hg = _grown(hf, size), _grown(hg, size)
@@ -312,7 +335,4 @@ def jump_path(moves: np.ndarray, start: int, goal: int) -> np.ndarray:
     (`pack_moves`), start and goal included; empty when the goal cannot be reached."""
     if start == goal:
         return np.array([start], dtype=np.int64)
-    mask = np.ascontiguousarray(moves, dtype=np.uint8)
-    n = mask.size  # numpy's zeros come from calloc: untouched pages cost nothing
-    na1, nb, done = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.uint8)
-    return _search(mask, int(start), int(goal), na1, nb, np.empty(n, dtype=np.int64), done)
+    return _search(np.ascontiguousarray(moves, dtype=np.uint8), int(start), int(goal))
