@@ -174,15 +174,18 @@ def summed_area(blocked: np.ndarray, dtype=np.int32) -> np.ndarray:
     column 0 zero): the summed-area table of Theta*'s and the windows' validity certificate.
     Compiled (`_fill_summed_area`): numpy's two cumsums of a bool image took ~0.1 s on Nav2's
     1006 x 1674 warehouse map."""
-    sat = np.zeros((blocked.shape[0] + 1, blocked.shape[1] + 1), dtype=dtype)
+    sat = np.empty((blocked.shape[0] + 1, blocked.shape[1] + 1), dtype=dtype)
     _fill_summed_area(np.ascontiguousarray(blocked, dtype=np.bool_), sat)
     return sat
 
 
 @njit(cache=True)
 def _fill_summed_area(blocked, sat):
+    """Fill every entry of `sat` (uninitialised: numpy's zeros would write it twice)."""
     h, w = blocked.shape
+    sat[0, :] = 0
     for r in range(h):
+        sat[r + 1, 0] = 0
         run = 0
         for c in range(w):
             run += blocked[r, c]

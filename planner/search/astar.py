@@ -4,8 +4,9 @@ Moves (DESIGN.md): straight steps cost 1 cell, diagonal steps sqrt(2) cells, and
 step needs both orthogonal neighbours free. At a clearance above half a cell a move must also
 pass the exact geometry kernel between the two cell centres; at or below half a cell every
 allowed move is provably valid (its segment stays >= s/2 from any blocked cell), so the kernel
-is skipped there. Above it the moves are decided from a Chebyshev distance transform of the
-blocked cells (`planner.geometry.grown`), with the kernel's answers.
+is skipped there. Above it the moves are decided from the Chebyshev distance to the blocked
+cells, read as box counts of their summed-area table (`planner.geometry.grown`), with the
+kernel's answers.
 
 Ties on f = g + h (Eq. 1-3) are broken by the smaller h, then by first insertion, so a search is
 deterministic. The returned path is the raw chain of cell centres, which is what the paper
