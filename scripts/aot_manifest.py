@@ -4,13 +4,15 @@
 
 Runs, in this process on numba's jit (APSO_AOT=0), the commands whose start-up matters: `apso
 plan` with apso, astar, thetastar and optimal on the six paper maps (what `apso plan` and the
-1,200-run batch of scripts/bench_experiment.py call) and `apso run --world map1 --no-rrd` (the
-README's main job); records every kernel called from Python with its argument types
-(`planner.geometry.jit.record_calls`) and lists every module that defines a kernel (their
-sources are part of the modules' tag). A kernel that `apso plan` (apso) or `apso run` calls is
-in group "core", the others in "more": two modules, each built when one of its kernels is first
-called, so the first command after an install builds only what it uses. `--check` only says
-whether the file is up to date. A kernel called with other types still runs, on numba's jit.
+1,200-run batch of scripts/bench_experiment.py call), `apso run --world map1 --no-rrd` (the
+README's main job) and `apso plan` on Nav2's warehouse map (issue 17's `apso run` pair: a fine
+map's coarse start routes call kernels the paper maps never do); records every kernel called
+from Python with its argument types (`planner.geometry.jit.record_calls`) and lists every
+module that defines a kernel (their sources are part of the modules' tag). A kernel that `apso
+plan` (apso) or `apso run` calls is in group "core", the others in "more": two modules, each
+built when one of its kernels is first called, so the first command after an install builds
+only what it uses. `--check` only says whether the file is up to date. A kernel called with
+other types still runs, on numba's jit.
 """
 
 from __future__ import annotations
@@ -28,6 +30,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 MAPS = ("map1", "map2", "map3", "map4", "map5", "map6")
 ALGORITHMS = ("apso", "astar", "thetastar", "optimal")
+# Issue 17's `apso run` on a fine map (scripts/bench_sim.py's nav2_warehouse pair).
+NAV2 = ["--world", str(ROOT / "tests" / "data" / "rosmaps" / "nav2_warehouse" / "warehouse.yaml"),
+        "--start", "771,135", "--goal", "634,1566"]
 
 
 def kernel_modules() -> list[str]:
@@ -61,7 +66,8 @@ def _calls(commands: list[list[str]]) -> set:
 def record() -> list[dict]:
     """The entries, each in group "core" (kernels `apso plan` and `apso run` call: the module the
     first command builds) or "more" (the other planners' kernels, built when first called)."""
-    core = _calls([["plan", "--world", m, "--json"] for m in MAPS] + [["run", "--world", "map1", "--no-rrd"]])
+    core = _calls([["plan", "--world", m, "--json"] for m in MAPS] + [["run", "--world", "map1", "--no-rrd"]]
+                  + [["plan", *NAV2, "--json"]])
     more = _calls([["plan", "--world", m, "--algorithm", a, "--json"] for a in ALGORITHMS for m in MAPS])
     core_kernels = {k for k, _ in core}
     entries = [{"kernel": k, "args": list(a), "group": "core" if k in core_kernels else "more"}

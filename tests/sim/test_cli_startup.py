@@ -1,11 +1,13 @@
 """Start-up of `apso plan`: numba's target initialised without scipy.linalg (sim/cli/startup.py),
-and the plan the same as with it."""
+and the plan the same as with it; `apso run`'s world build and plan without numba."""
 
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -58,3 +60,61 @@ def test_hidden_imports_hide_only_modules_not_loaded_and_only_inside():
     with pytest.raises(ModuleNotFoundError, match="No module named"):  # outside: the normal search
         __import__(name)
     assert not any(type(f).__name__ == "_Hidden" for f in sys.meta_path)
+
+
+NAV2_WAREHOUSE = Path(__file__).resolve().parents[1] / "data" / "rosmaps" / "nav2_warehouse"
+NAV2_WAREHOUSE = NAV2_WAREHOUSE / "warehouse.yaml"
+
+# `apso run`'s world build and plan on the six paper maps and on issue 17's Nav2 pair
+# (scripts/bench_sim.py's nav2_warehouse), in a fresh process: every kernel call is served ahead
+# of time, so neither numba nor the scipy it imports is loaded.
+FRESH_RUN = """
+import json, sys
+import numpy as np
+from planner.base import solve
+from planner.geometry import aot, jit
+from planner.problem import Problem
+from planner.registry import make_planner
+from sim.bullet import p
+from sim.world import build_world, obstacle_proximity
+from worlds.catalog import load_world
+cases = [(m, None, None) for m in ("map1", "map2", "map3", "map4", "map5", "map6")]
+cases.append((sys.argv[1], (771, 135), (634, 1566)))
+nodes = {}
+with jit.record_calls() as seen:
+    for name, start, goal in cases:
+        w = load_world(name)
+        problem = Problem.from_cells(w.grid, start or w.start_cell, goal or w.goal_cell, 0.25)
+        plan = solve(make_planner("apso"), problem, np.random.default_rng(0))
+        client = p.connect(p.DIRECT)
+        try:
+            world = build_world(client, w.grid)
+        finally:
+            p.disconnect(physicsClientId=client)
+        obstacle_proximity(w.grid, 0.5)
+        nodes[name] = [plan.path.nodes, len(world.shelf_boxes)]
+missed = sorted({(k, repr(a)) for k, a in seen if a not in (jit.REGISTRY[k]._aot or {})})
+print(json.dumps({"numba": "numba" in sys.modules, "scipy": "scipy" in sys.modules,
+                  "kernels": len({k for k, _ in seen}), "missed": missed, "nodes": nodes,
+                  "loaded": any(any(t.values()) for t in aot._tables.values())}))
+"""
+
+
+def test_apso_run_builds_the_world_and_plans_without_numba_on_the_paper_and_nav2_maps():
+    """Issue 17: `apso run`'s world build and plan (the six paper maps, Nav2's warehouse at 0.03 m)
+    call only kernels the ahead-of-time module has; neither numba nor scipy is imported."""
+    from planner.geometry import aot
+
+    done = subprocess.run(
+        [sys.executable, "-c", FRESH_RUN, str(NAV2_WAREHOUSE)], capture_output=True, text=True, timeout=300
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    out = json.loads(done.stdout)
+    if not out["loaded"]:
+        if shutil.which("cc") is None and shutil.which("gcc") is None:
+            pytest.skip("no C compiler: the ahead-of-time module cannot be built (the jit runs)")
+        pytest.fail(f"the ahead-of-time module did not load: {aot._messages}")
+    assert out["missed"] == []
+    assert out["kernels"] >= 10, out
+    assert not out["numba"] and not out["scipy"], out
+    assert out["nodes"]["map1"][1] > 0 and out["nodes"][str(NAV2_WAREHOUSE)][1] > 1000, out["nodes"]
