@@ -6,7 +6,8 @@ For each map: APSO (seed 0) plans the map's pair (the shipped worlds' start and 
 warehouse: issue 17's pair (771,135) -> (634,1566)), ruckig times it, `execute` drives it, and
 one JSON object is printed: simulated time (repr), contacts, physics steps, the steps whose
 contact query was skipped, a SHA-256 over every per-tick sample array and the node arrivals,
-the largest cross-track and final position errors, and the stepping loop's CPU per step. Run
+the largest cross-track error, the largest |robot - reference| (tracking deviation), the final
+position error, and the stepping loop's CPU per step. Run
 it on two trees (PYTHONPATH=an older tree for the other) and compare the hashes.
 `--solver-iterations N` sets Bullet's `numSolverIterations` (pybullet's default: 50) after the
 run's own engine settings, to see what fewer iterations would change.
@@ -44,6 +45,7 @@ def fingerprint(name: str) -> dict:
         start, goal = world.start_cell, world.goal_cell
     plan = solve(make_planner("apso"), Problem.from_cells(world.grid, start, goal), np.random.default_rng(0))
     ex = execute_module.execute(world.grid, parameterise(plan.path, RobotLimits()))
+    s = ex.samples
     h = hashlib.sha256()
     for key in sorted(ex.samples):
         h.update(key.encode())
@@ -58,6 +60,8 @@ def fingerprint(name: str) -> dict:
         "unqueried_steps": getattr(ex, "unqueried_steps", None),  # None: a tree without the gate
         "samples_sha256": h.hexdigest(),
         "max_cross_track_m": ex.max_cross_track_m,
+        # the largest |robot - reference| over the ticks: the tracking deviation
+        "max_position_error_m": float(np.max(np.hypot(s["x_m"] - s["ref_x_m"], s["y_m"] - s["ref_y_m"]))),
         "final_position_error_m": ex.final_position_error_m,
         "loop_cpu_us_per_step": 1e6 * ex.cpu_time_s / ex.physics_steps,
     }
