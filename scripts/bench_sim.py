@@ -26,7 +26,8 @@ Maps:
   (634, 1566), APSO; with `--cli-runs nav2_warehouse` also `apso run` with its recording as a
   fresh process: wall and CPU time, peak memory, and where the time goes by stage (imports,
   numba start, map load, problem set-up, kernel load, plan, world build, physics, recording,
-  write, other; `scripts/run_phases.py`) against issue 17's target (3 s, 250 MB). With
+  write, other; `scripts/run_phases.py`) against issue 17's target (3 s, 250 MB; with the
+  recording in a forked copy, the memory checked is the sum of both processes' peaks). With
   `--before-tree DIR` (e.g. `git archive OLD | tar -x -C DIR`) the same for an older tree,
   interleaved, and the ratios after / before.
 - `racks400`: a 400 x 400 warehouse built here (`rack_grid`): double-deep rack rows 10 cells
@@ -133,8 +134,18 @@ def cli_run(case: Case, repeats: int, before_tree: str | None = None) -> dict:
             "samples_cpu_s": r["cpu"],
             "samples_max_rss_mb": r["rss"],
         }
+        # With the recording written by a forked copy (sim.pipeline.RecordingWriter), the process's
+        # peak above is the larger of the two; their sum (pages they share counted twice) bounds
+        # what the command holds at once, and that is what the target is checked against.
+        copy = [q.get("recording_process_peak_rss_mb") for q in ph]
+        if all(c is not None for c in copy):
+            own = [max(q["peak_rss_mb_after"].values()) for q in ph]
+            fig["phases_own_peak_rss_mb"] = med(own)
+            fig["phases_recording_process_peak_rss_mb"] = med(copy)
+            fig["peak_rss_mb_both_processes"] = med([a + b for a, b in zip(own, copy, strict=True)])
+        rss_checked = fig.get("peak_rss_mb_both_processes", fig["max_rss_mb"])
         fig["meets_target"] = (
-            fig["wall_s"] <= RUN_TARGET["wall_s"] and fig["max_rss_mb"] <= RUN_TARGET["max_rss_mb"]
+            fig["wall_s"] <= RUN_TARGET["wall_s"] and rss_checked <= RUN_TARGET["max_rss_mb"]
         )
         if before_tree is None:
             out.update(fig)

@@ -43,6 +43,11 @@ def phases(cli_args: list[str]) -> dict:
     file with its blueprint, flushing it), other (argument parsing, ruckig timing, the report,
     the JSON). Import time that a stage triggers lazily counts in the stage. Runs on an older
     tree too (PYTHONPATH), for before/after figures.
+
+    Where the recording is written by a forked copy (`sim.pipeline.RecordingWriter`: rerun is
+    imported there, during the run), `recording` is 0 and `write` is this process's wait for the
+    copy after the run; `phases_cpu_s.recording_process` is the copy's CPU (rerun's import and
+    the whole recording) and `recording_process_peak_rss_mb` its peak memory.
     """
     import functools
     import io
@@ -78,7 +83,6 @@ def phases(cli_args: list[str]) -> dict:
         setattr(owner, attr, wrapper)
 
     import pybullet  # noqa: F401
-    import rerun  # noqa: F401
 
     import planner.base
     import planner.swarm.apso
@@ -86,8 +90,13 @@ def phases(cli_args: list[str]) -> dict:
     import sim.cli.args
     import sim.execute
     import sim.pipeline
-    import sim.recording
     import worlds.catalog
+
+    forked = hasattr(sim.pipeline, "RecordingWriter")  # the recording in a forked copy
+    if not forked:  # an older tree: the command imports rerun up front
+        import rerun  # noqa: F401
+
+        import sim.recording
 
     wall["imports"] = time.perf_counter() - t_start
     cpu["imports"] = time.process_time() - c_start
@@ -104,10 +113,30 @@ def phases(cli_args: list[str]) -> dict:
     timed(planner.swarm.apso.APSO, "warm_up", "kernel_load")
     timed(planner.swarm.apso.APSO, "plan", "plan", not_inside=("kernel_load",))  # (warm-up plans)
     timed(sim.pipeline, "execute", "execute")
-    timed(sim.recording, "write_recording", "write_recording")
-    logs = ("_log_properties", "_log_summary", "_log_static", "_log_top_down", "_log_series", "_log_nodes")
-    for name in logs:
-        timed(sim.recording, name, "recording")
+    child: dict[str, float] = {}
+    if forked:  # this process waits for the copy: its wall time; the copy's CPU and peak memory
+        writer = sim.pipeline.RecordingWriter
+        own_write = writer.write
+
+        def write(self, *a, **k):
+            import resource
+
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            try:
+                return own_write(self, *a, **k)
+            finally:
+                after = resource.getrusage(resource.RUSAGE_CHILDREN)
+                child["cpu_s"] = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+                child["peak_rss_mb"] = self.child_peak_rss_mb or 0.0
+
+        writer.write = write
+        timed(writer, "write", "write_recording")
+    else:
+        timed(sim.recording, "write_recording", "write_recording")
+        logs = ("_log_properties", "_log_summary", "_log_static", "_log_top_down", "_log_series",
+                "_log_nodes")
+        for name in logs:
+            timed(sim.recording, name, "recording")
     out = io.StringIO()
     with redirect_stdout(out):
         code = sim.cli.main(cli_args)
@@ -130,7 +159,12 @@ def phases(cli_args: list[str]) -> dict:
     phases_cpu["recording"] = cpu.get("recording", 0.0)
     phases_cpu["write"] = cpu["write_recording"] - phases_cpu["recording"]
     phases_cpu["other"] = total_cpu - sum(phases_cpu.values())
+    if forked:  # the copy's own CPU (rerun's import and the whole recording) is not this process's
+        phases_cpu["recording_process"] = child.get("cpu_s", 0.0)
     return {
+        "recording_forked": forked,
+        # the forked copy's peak resident memory (its pages shared with this process count in both)
+        "recording_process_peak_rss_mb": child.get("peak_rss_mb"),
         "in_process_s": total,
         "in_process_cpu_s": total_cpu,
         "phases_s": phases,

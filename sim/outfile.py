@@ -1,5 +1,7 @@
 """Checked writes of the files a command makes (PNG figures, reports, tables): every write,
 flush and close is checked, and a failure is one `OutputError` naming the file and the reason.
+`check_writable` proves a recording's path before a run (here, not in sim/recording.py, so that
+the check needs no rerun: sim/pipeline.py imports rerun only in its recording process).
 
 Why not `fig.savefig(path)`: matplotlib hands the file to Pillow, which lets a failed write pass
 silently (`--png /dev/full` printed "wrote /dev/full" and exited 0). A figure is rendered into
@@ -16,6 +18,31 @@ from pathlib import Path
 
 class OutputError(OSError):
     """A file could not be written (the message names it and says why)."""
+
+
+class RecordingPathError(OSError):
+    """The recording file cannot be written there."""
+
+
+def check_writable(path: str | os.PathLike) -> Path:
+    """Make the parent directories and prove `path` can be written, or raise RecordingPathError.
+
+    Done before rerun opens the file: rerun reports a failed write only as a warning on stderr.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise RecordingPathError(f"cannot write the recording {str(path)!r}: it is a directory")
+    existed = path.exists()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "ab"):
+            pass
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+        raise RecordingPathError(f"cannot write the recording {str(path)!r}: {reason}") from None
+    if not existed:
+        path.unlink()
+    return path
 
 
 def write_bytes(path: str | os.PathLike, data: bytes) -> Path:

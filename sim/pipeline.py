@@ -2,10 +2,24 @@
 
 Failed runs (a collision, a timeout) return a report too: its `status` says so. A recording
 path that cannot be written fails first, before the run, with one `RecordingPathError`.
+
+The `apso run` command has the recording written by a forked copy of this process
+(`RecordingWriter`, `fork_recording=True`) when rerun is not loaded yet: the copy imports rerun
+(about a second of CPU, most of the command's start-up) on the machine's other core while this
+process drives the robot, then receives the execution through a pipe and makes the same
+`write_recording` call as before.
+Where there is no `os.fork`, or rerun is loaded already (its threads would not survive a fork),
+or this process runs other Python threads, or `APSO_RECORD_FORK=0`, the recording is written in
+this process, as before.
 """
 
 from __future__ import annotations
 
+import os
+import pickle
+import struct
+import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path as FsPath
@@ -14,6 +28,7 @@ from controller.limits import RobotLimits
 from controller.timing import Trajectory, parameterise
 from planner.problem import Path
 from sim.execute import Execution, ExecutionConfig, execute
+from sim.outfile import RecordingPathError, check_writable
 from sim.run_report import execution_report
 from worlds.grid import Grid
 
@@ -39,39 +54,162 @@ def run_path(
     *,
     clearance_m: float | None = None,
     properties: dict | None = None,
+    fork_recording: bool = False,
 ) -> RunResult:
     """Time `path`, drive it on `grid` headless and, when `rrd` is given, record it there.
 
     `clearance_m` (the planning clearance) and `properties` (the run's parameters: world,
-    algorithm, seed, objective, ...) go into the recording only. Never raises for a failed run:
-    check `result.execution.status` or `result.report["status"]`.
+    algorithm, seed, objective, ...) go into the recording only. `fork_recording`: write the
+    recording in a forked copy that imports rerun during the run (`RecordingWriter`; the `apso
+    run` command's choice: a batch worker imports rerun once and keeps it, so it writes here).
+    Never raises for a failed run: check `result.execution.status` or `result.report["status"]`.
     """
     limits = limits or RobotLimits()
     config = config or ExecutionConfig()
     if rrd is not None:
-        from sim.recording import check_writable  # rerun: imported only when recording
-
         check_writable(rrd)
     trajectory = parameterise(path, limits)
-    execution = execute(grid, trajectory, config)
-    rec_wall = 0.0
-    report = execution_report(trajectory, execution, None if rrd is None else str(rrd), config)
-    if rrd is not None:
-        from sim.recording import write_recording
-
+    if rrd is None:
+        execution = execute(grid, trajectory, config)
+        return RunResult(trajectory, execution, execution_report(trajectory, execution, None, config))
+    options = dict(
+        footprint_radius_m=config.spec.footprint_radius_m,
+        recording_id=recording_id,
+        clearance_m=clearance_m,
+        properties=properties,
+        tolerances=config.tolerances,
+    )
+    with RecordingWriter(rrd, grid, trajectory, options, fork=fork_recording) as writer:
+        execution = execute(grid, trajectory, config)
+        report = execution_report(trajectory, execution, str(rrd), config)
         t0 = time.perf_counter()
-        write_recording(
-            rrd,
-            grid,
-            trajectory,
-            execution,
-            footprint_radius_m=config.spec.footprint_radius_m,
-            recording_id=recording_id,
-            clearance_m=clearance_m,
-            properties=properties,
-            report=report,
-            tolerances=config.tolerances,
-        )
-        rec_wall = time.perf_counter() - t0
-        report["recording_wall_s"] = rec_wall
+        writer.write(execution, report)
+        report["recording_wall_s"] = time.perf_counter() - t0
     return RunResult(trajectory, execution, report)
+
+
+def _write(rrd, grid: Grid, trajectory: Trajectory, execution: Execution, report: dict, options: dict):
+    from sim.recording import write_recording  # rerun
+
+    write_recording(rrd, grid, trajectory, execution, report=report, **options)
+
+
+class RecordingWriter:
+    """Writes one run's recording: in a forked copy of this process that imports rerun while the
+    run goes on (module docstring), or here. `write` raises what `write_recording` raised
+    (`RecordingPathError`, with its message); leaving the context ends the copy either way."""
+
+    def __init__(self, rrd, grid: Grid, trajectory: Trajectory, options: dict, fork: bool = True) -> None:
+        self.args = (rrd, grid, trajectory, options)
+        self.fork = fork
+        self.pid = 0
+        self._to = self._back = -1
+        self.child_peak_rss_mb: float | None = None  # the copy's peak resident memory, when forked
+
+    def __enter__(self) -> RecordingWriter:
+        if (
+            self.fork
+            and hasattr(os, "fork")
+            and "rerun" not in sys.modules
+            and threading.active_count() == 1  # (a fork copies only this thread)
+            and os.environ.get("APSO_RECORD_FORK") != "0"
+        ):
+            self._fork()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._close()
+
+    def _fork(self) -> None:
+        to_r, to_w = os.pipe()
+        back_r, back_w = os.pipe()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        pid = os.fork()
+        if pid == 0:  # the copy: never returns
+            code = 1
+            try:
+                os.close(to_w)
+                os.close(back_r)
+                code = _serve(to_r, back_w, self.args)
+            finally:
+                sys.stderr.flush()
+                os._exit(code)
+        os.close(to_r)
+        os.close(back_w)
+        self.pid, self._to, self._back = pid, to_w, back_r
+
+    def write(self, execution: Execution, report: dict) -> None:
+        rrd, grid, trajectory, options = self.args
+        reply = None
+        if self.pid:
+            try:
+                _send(self._to, pickle.dumps((execution, report), protocol=pickle.HIGHEST_PROTOCOL))
+                reply = _receive(self._back)
+            except OSError:  # the copy is gone (it could not import rerun, say): no answer
+                pass
+            self._close()
+        if reply is None:  # not forked, or the copy failed before writing: write here
+            _write(rrd, grid, trajectory, execution, report, options)
+            return
+        kind, message, self.child_peak_rss_mb = pickle.loads(reply)
+        if kind == "ok":
+            return
+        if kind == "RecordingPathError":
+            raise RecordingPathError(message)
+        raise RuntimeError(f"writing the recording failed: {kind}: {message}")
+
+    def _close(self) -> None:
+        for fd in (self._to, self._back):
+            if fd >= 0:
+                os.close(fd)
+        self._to = self._back = -1
+        if self.pid:
+            os.waitpid(self.pid, 0)
+            self.pid = 0
+
+
+def _serve(inbox: int, outbox: int, args: tuple) -> int:
+    """The forked copy: import rerun now, then write the run that arrives (nothing if none does)."""
+    import sim.recording  # noqa: F401  (the slow import, beside the parent's run)
+
+    data = _receive(inbox)
+    if data is None:  # the parent's run failed or was interrupted: no recording
+        return 0
+    execution, report = pickle.loads(data)
+    rrd, grid, trajectory, options = args
+    try:
+        _write(rrd, grid, trajectory, execution, report, options)
+        kind, message = "ok", ""
+    except Exception as exc:  # handed to the parent, which raises it
+        kind, message = type(exc).__name__, str(exc)
+    import resource
+
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KB on Linux
+    _send(outbox, pickle.dumps((kind, message, peak_mb)))
+    return 0
+
+
+def _send(fd: int, data: bytes) -> None:
+    view = memoryview(struct.pack("<Q", len(data)) + data)
+    while view:
+        view = view[os.write(fd, view):]
+
+
+def _receive(fd: int) -> bytes | None:
+    """One message from `_send`, or None at end of file."""
+    head = _read(fd, 8)
+    if head is None:
+        return None
+    return _read(fd, struct.unpack("<Q", head)[0])
+
+
+def _read(fd: int, n: int) -> bytes | None:
+    chunks, got = [], 0
+    while got < n:
+        chunk = os.read(fd, min(n - got, 1 << 20))
+        if not chunk:
+            return None
+        chunks.append(chunk)
+        got += len(chunk)
+    return b"".join(chunks)

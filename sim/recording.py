@@ -52,6 +52,7 @@ from controller.timing import Trajectory
 from controller.tracking import Tolerances
 from sim.eta import NAV2_RULE
 from sim.execute import Execution
+from sim.outfile import RecordingPathError, check_writable
 from sim.provenance import git_revision, package_versions
 from sim.run_report import eq33_split, node_times, overhead_split
 from sim.settle import node_settle_s
@@ -81,31 +82,6 @@ PER_TICK_SCALARS = (
 GREEN = [40, 200, 80, 255]
 BLUE = [26, 90, 190, 255]
 RED = [230, 60, 60, 255]
-
-
-class RecordingPathError(OSError):
-    """The recording file cannot be written there."""
-
-
-def check_writable(path: str | FsPath) -> FsPath:
-    """Make the parent directories and prove `path` can be written, or raise RecordingPathError.
-
-    Done before rerun opens the file: rerun reports a failed write only as a warning on stderr.
-    """
-    path = FsPath(path)
-    if path.is_dir():
-        raise RecordingPathError(f"cannot write the recording {str(path)!r}: it is a directory")
-    existed = path.exists()
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with open(path, "ab"):
-            pass
-    except OSError as exc:
-        reason = exc.strerror or str(exc)
-        raise RecordingPathError(f"cannot write the recording {str(path)!r}: {reason}") from None
-    if not existed:
-        path.unlink()
-    return path
 
 
 class _NoPandas(importlib.abc.MetaPathFinder):

@@ -240,11 +240,12 @@ def run_plan(
     rrd: str | os.PathLike | None = None,
     recording_id: str = "apso-run",
     properties: dict | None = None,
+    fork_recording: bool = False,
 ) -> ValidationResult:
     """Time `plan`'s path at `limits` (default: the robot's), drive it with `robot`, compare.
 
     `properties` (the run's parameters: world, algorithm, seed, objective, ...) go into the
-    recording, beside the robot and the clearance added here.
+    recording, beside the robot and the clearance added here. `fork_recording`: see `run_path`.
     """
     check_against(against)
     max_error_pct = check_max_error(max_error_pct)
@@ -252,7 +253,8 @@ def run_plan(
     clearance = robot.clearance_m if clearance_m is None else float(clearance_m)
     props = {"world": world, "algorithm": plan.algorithm, **(properties or {}), "robot": robot.name}
     run = run_path(grid, plan.path, limits, config=_config_for(robot, config), rrd=rrd,
-                   recording_id=recording_id, clearance_m=clearance, properties=props)
+                   recording_id=recording_id, clearance_m=clearance, properties=props,
+                   fork_recording=fork_recording)
     report = run.report
     if against == "executed":
         predicted = float(report["predicted_trajectory_s"])

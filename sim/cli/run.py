@@ -220,6 +220,7 @@ def run_json(args: argparse.Namespace) -> dict:
         recording_id=rec_id,
         properties=props,
         config=None if args.wall_limit is None else ExecutionConfig(wall_limit_s=args.wall_limit),
+        fork_recording=True,  # rerun's import on the other core, during the run (sim/pipeline.py)
     )
     execution = dict(result.run.report)
     execution["robot"] = profile.to_dict()

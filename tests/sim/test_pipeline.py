@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
+from pathlib import Path as FsPath
 
 import numpy as np
 import pytest
@@ -18,6 +22,7 @@ BLOCKED = np.zeros((8, 8), bool)
 BLOCKED[2:6, 3] = True
 GRID = Grid(BLOCKED)
 GOOD = Path(np.array([[0.5, 0.5], [6.5, 0.5], [6.5, 6.5]]))
+ROOT = FsPath(__file__).resolve().parents[2]
 THROUGH = Path(np.array([[0.5, 4.0], [6.5, 4.0]]))  # through the shelf column at x = 3..4
 
 
@@ -62,3 +67,76 @@ def test_unwritable_recording_fails_before_the_run(tmp_path):
     with pytest.raises(RecordingPathError, match="file/run.rrd"):
         # a long time limit: were the run executed first, this would take minutes
         run_path(GRID, THROUGH, config=ExecutionConfig(time_limit_s=1e4), rrd=tmp_path / "file" / "run.rrd")
+
+
+# A fresh process (rerun not loaded): run_path forks the recording writer, which imports rerun.
+FORKED_RUN = """
+import json, sys
+import numpy as np
+from planner.problem import Path
+from sim.outfile import RecordingPathError
+from sim.pipeline import run_path
+from worlds.grid import Grid
+blocked = np.zeros((8, 8), bool)
+blocked[2:6, 3] = True
+path = Path(np.array([[0.5, 0.5], [6.5, 0.5], [6.5, 6.5]]))
+CLOCKED = ("build_time_s", "cpu_time_s", "real_time_factor")  # the machine's clocks, not the run
+try:
+    report = run_path(Grid(blocked), path, rrd=sys.argv[1], recording_id="same", fork_recording=True).report
+    out = {k: v for k, v in report.items() if "wall" not in k and k not in CLOCKED}
+except RecordingPathError as exc:
+    out = {"error": str(exc)}
+print(json.dumps({"report": out, "rerun_loaded": "rerun" in sys.modules}))
+"""
+
+
+def _fresh_run(rrd) -> dict:
+    done = subprocess.run(
+        [sys.executable, "-c", FORKED_RUN, str(rrd)], capture_output=True, text=True, timeout=300,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    return json.loads(done.stdout)
+
+
+def _rows(path) -> dict[str, list[str]]:
+    """Every entity's rows in the file (row ids aside), sorted: the recording's content."""
+    import pyarrow as pa
+    import rerun.chunk as rc
+
+    rows: dict[str, list[str]] = {}
+    for chunk in rc.RrdReader(str(path)).stream().to_chunks():
+        batch = chunk.to_record_batch()
+        names = [n for n in batch.schema.names if "rowid" not in n.lower().replace("_", "")]
+        table = pa.Table.from_batches([batch]).select(names)
+        for k, field in enumerate(table.schema):  # nanoseconds as integers, exactly
+            if pa.types.is_duration(field.type) or pa.types.is_timestamp(field.type):
+                table = table.set_column(k, field.name, table.column(k).cast(pa.int64()))
+        rows.setdefault(chunk.entity_path, []).extend(
+            json.dumps(r, sort_keys=True, default=str) for r in table.to_pylist()
+        )
+    return {e: sorted(v) for e, v in rows.items()}
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="no os.fork: the recording is written in process")
+def test_the_forked_recording_writer_writes_what_the_process_would(tmp_path):
+    """Issue 17: `apso run` writes its recording in a forked copy that imported rerun during the
+    run; the file's content and the report equal those of the same run written in process."""
+    forked = _fresh_run(tmp_path / "forked.rrd")
+    assert not forked["rerun_loaded"]  # the parent never imported rerun: the copy wrote the file
+    here = run_path(GRID, GOOD, rrd=tmp_path / "here.rrd", recording_id="same").report  # rerun is loaded
+    clocked = ("build_time_s", "cpu_time_s", "real_time_factor")
+    expected = {k: v for k, v in here.items() if "wall" not in k and k not in clocked}
+    expected["rrd"] = str(tmp_path / "forked.rrd")
+    assert forked["report"] == json.loads(json.dumps(expected))
+    a, b = _rows(tmp_path / "forked.rrd"), _rows(tmp_path / "here.rrd")
+    assert len(a) > 30 and a.keys() == b.keys()
+    for entity in a:
+        assert a[entity] == b[entity], entity
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full")
+def test_a_write_that_fails_in_the_forked_writer_is_one_error_naming_the_file():
+    out = _fresh_run("/dev/full")
+    assert not out["rerun_loaded"]
+    assert out["report"]["error"].startswith("cannot write the recording '/dev/full'")
