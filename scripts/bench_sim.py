@@ -71,17 +71,37 @@ NAV2 = ROOT / "tests" / "data" / "rosmaps" / "nav2_warehouse" / "warehouse.yaml"
 RUN_TARGET = {"wall_s": 3.0, "max_rss_mb": 250.0}  # issue 17: `apso run` on the Nav2 warehouse
 
 
+# Starts the timed command and reports its wall time, CPU and peak memory. Linux keeps a process's
+# peak RSS across exec, and a fork starts from its parent's: a command started straight from this
+# script (~130 MB with the Nav2 map loaded) would report at least that. Started from this small
+# process instead, its peak is its own.
+_LAUNCHER = """
+import json, os, subprocess, sys, time
+t0 = time.perf_counter()
+proc = subprocess.Popen(sys.argv[2:])
+_, status, usage = os.wait4(proc.pid, 0)
+wall = time.perf_counter() - t0
+with open(sys.argv[1], "w") as f:
+    json.dump([status, wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024], f)  # KB on Linux
+"""
+
+
 def _one_process(args: list[str], env: dict | None, cwd: str) -> tuple[float, float, float, dict]:
     """(wall s, CPU s, peak RSS MB, JSON) of one fresh process, run in `cwd` (not in a source
-    tree: `python -m` would import the tree it starts in before PYTHONPATH's)."""
-    t0 = time.perf_counter()
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env, cwd=cwd)
+    tree: `python -m` would import the tree it starts in before PYTHONPATH's), started by a small
+    launcher process (`_LAUNCHER`). CPU and peak memory include the processes it waited for (the
+    recording's forked copy: the larger of the two peaks)."""
+    usage_file = Path(cwd) / "usage.json"
+    launcher = [sys.executable, "-S", "-c", _LAUNCHER, str(usage_file)]
+    proc = subprocess.Popen(
+        launcher + args, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env, cwd=cwd
+    )
     out = proc.stdout.read()
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - t0
+    proc.wait()
+    status, wall, cpu, rss = json.loads(usage_file.read_text())
     if status != 0:
         raise SystemExit(f"failed (status {status}): {' '.join(args)}")
-    return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024, json.loads(out)  # KB on Linux
+    return wall, cpu, rss, json.loads(out)
 
 
 def cli_run(case: Case, repeats: int, before_tree: str | None = None) -> dict:
