@@ -69,7 +69,8 @@ def test_unwritable_recording_fails_before_the_run(tmp_path):
         run_path(GRID, THROUGH, config=ExecutionConfig(time_limit_s=1e4), rrd=tmp_path / "file" / "run.rrd")
 
 
-# A fresh process (rerun not loaded): run_path forks the recording writer, which imports rerun.
+# A fresh process (rerun not loaded): run_path forks the recording writer, which imports rerun;
+# one run per recording path given (the parent stays without rerun, so each one forks).
 FORKED_RUN = """
 import json, sys
 import numpy as np
@@ -81,22 +82,15 @@ blocked = np.zeros((8, 8), bool)
 blocked[2:6, 3] = True
 path = Path(np.array([[0.5, 0.5], [6.5, 0.5], [6.5, 6.5]]))
 CLOCKED = ("build_time_s", "cpu_time_s", "real_time_factor")  # the machine's clocks, not the run
-try:
-    report = run_path(Grid(blocked), path, rrd=sys.argv[1], recording_id="same", fork_recording=True).report
-    out = {k: v for k, v in report.items() if "wall" not in k and k not in CLOCKED}
-except RecordingPathError as exc:
-    out = {"error": str(exc)}
-print(json.dumps({"report": out, "rerun_loaded": "rerun" in sys.modules}))
+runs = []
+for rrd in sys.argv[1:]:
+    try:
+        report = run_path(Grid(blocked), path, rrd=rrd, recording_id="same", fork_recording=True).report
+        runs.append({k: v for k, v in report.items() if "wall" not in k and k not in CLOCKED})
+    except RecordingPathError as exc:
+        runs.append({"error": str(exc)})
+print(json.dumps({"runs": runs, "rerun_loaded": "rerun" in sys.modules}))
 """
-
-
-def _fresh_run(rrd) -> dict:
-    done = subprocess.run(
-        [sys.executable, "-c", FORKED_RUN, str(rrd)], capture_output=True, text=True, timeout=300,
-        env={**os.environ, "PYTHONPATH": str(ROOT)},
-    )
-    assert done.returncode == 0, done.stderr[-2000:]
-    return json.loads(done.stdout)
 
 
 def _rows(path) -> dict[str, list[str]]:
@@ -121,22 +115,24 @@ def _rows(path) -> dict[str, list[str]]:
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="no os.fork: the recording is written in process")
 def test_the_forked_recording_writer_writes_what_the_process_would(tmp_path):
     """Issue 17: `apso run` writes its recording in a forked copy that imported rerun during the
-    run; the file's content and the report equal those of the same run written in process."""
-    forked = _fresh_run(tmp_path / "forked.rrd")
-    assert not forked["rerun_loaded"]  # the parent never imported rerun: the copy wrote the file
+    run; the file's content and the report equal those of the same run written in process, and a
+    write that fails in the copy is the same one error naming the file."""
+    paths = [str(tmp_path / "forked.rrd")] + (["/dev/full"] if os.path.exists("/dev/full") else [])
+    done = subprocess.run(
+        [sys.executable, "-c", FORKED_RUN, *paths], capture_output=True, text=True, timeout=300,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    out = json.loads(done.stdout)
+    assert not out["rerun_loaded"]  # the parent never imported rerun: the copy wrote the file
     here = run_path(GRID, GOOD, rrd=tmp_path / "here.rrd", recording_id="same").report  # rerun is loaded
     clocked = ("build_time_s", "cpu_time_s", "real_time_factor")
     expected = {k: v for k, v in here.items() if "wall" not in k and k not in clocked}
-    expected["rrd"] = str(tmp_path / "forked.rrd")
-    assert forked["report"] == json.loads(json.dumps(expected))
+    expected["rrd"] = paths[0]
+    assert out["runs"][0] == json.loads(json.dumps(expected))
     a, b = _rows(tmp_path / "forked.rrd"), _rows(tmp_path / "here.rrd")
     assert len(a) > 30 and a.keys() == b.keys()
     for entity in a:
         assert a[entity] == b[entity], entity
-
-
-@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full")
-def test_a_write_that_fails_in_the_forked_writer_is_one_error_naming_the_file():
-    out = _fresh_run("/dev/full")
-    assert not out["rerun_loaded"]
-    assert out["report"]["error"].startswith("cannot write the recording '/dev/full'")
+    if len(paths) > 1:
+        assert out["runs"][1]["error"].startswith("cannot write the recording '/dev/full'")
