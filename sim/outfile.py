@@ -35,10 +35,12 @@ def check_writable(path: str | os.PathLike) -> Path:
     existed = path.exists()
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        with open(path, "ab"):
-            pass
+        # Non-blocking open: a FIFO nobody reads is an error now (ENXIO), not a hang before the run.
+        os.close(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND | os.O_NONBLOCK | os.O_CLOEXEC, 0o644))
     except OSError as exc:
         reason = exc.strerror or str(exc)
+        if exc.errno == errno.ENXIO and path.is_fifo():
+            reason = "it is a FIFO that nothing reads"
         raise RecordingPathError(f"cannot write the recording {str(path)!r}: {reason}") from None
     if not existed:
         path.unlink()

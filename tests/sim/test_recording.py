@@ -193,9 +193,14 @@ def test_a_failed_run_is_recorded_with_its_cause(tmp_path):
     assert summary.startswith("# run: collision") and "did not finish" in summary
 
 
-@pytest.mark.parametrize("case", ["parent_is_a_file", "is_a_directory", "proc", "read_only_dir"])
+@pytest.mark.parametrize("case", ["parent_is_a_file", "is_a_directory", "proc", "read_only_dir", "fifo"])
 def test_unwritable_recording_path_is_one_clear_error(tmp_path, case, capfd):
-    if case == "parent_is_a_file":
+    if case == "fifo":  # nothing reads it: an error before the run, not a hang
+        if not hasattr(os, "mkfifo"):
+            pytest.skip("no FIFOs here")
+        bad = tmp_path / "run.rrd"
+        os.mkfifo(bad)
+    elif case == "parent_is_a_file":
         (tmp_path / "plain").write_text("x")
         bad = tmp_path / "plain" / "run.rrd"
     elif case == "is_a_directory":
