@@ -35,14 +35,10 @@ from functools import cached_property
 
 import numpy as np
 
+from controller.fleet import visits
 from controller.fleet.cycles import unordered_events
 
 DIRS = {(1, 0): 0.0, (0, 1): math.pi / 2, (-1, 0): math.pi, (0, -1): -math.pi / 2}
-
-
-_HEADING = np.full(9, np.nan)  # by (dx + 1) * 3 + (dy + 1)
-for (_dx, _dy), _h in DIRS.items():
-    _HEADING[(_dx + 1) * 3 + _dy + 1] = _h
 
 
 class PlanNotExecutable(ValueError):
@@ -82,22 +78,48 @@ class RobotActions:
 
 
 @dataclass(frozen=True, eq=False)
+class RobotTables:
+    """Every robot's cells, entry steps and runs as flat arrays (`visits.robot_tables`): robot
+    r's cells are `cells[cell_off[r]:cell_off[r + 1]]`, its runs `run_off[r] ..` (a and b index
+    its own cells)."""
+
+    cell_off: np.ndarray
+    cells: np.ndarray
+    steps: np.ndarray
+    run_off: np.ndarray
+    run_a: np.ndarray
+    run_b: np.ndarray
+    heading: np.ndarray
+    turn: np.ndarray
+
+    def robot(self, r: int) -> RobotActions:
+        c0, c1, k0, k1 = self.cell_off[r], self.cell_off[r + 1], self.run_off[r], self.run_off[r + 1]
+        return RobotActions(self.cells[c0:c1], self.steps[c0:c1], (
+            self.run_a[k0:k1], self.run_b[k0:k1], self.heading[k0:k1], self.turn[k0:k1]))
+
+
+@dataclass(frozen=True, eq=False)
 class ActionGraph:
     """The ADG: per robot its actions, and per robot and cell index the events it waits for.
 
     `dep_edges` = (r, q, i, j) arrays: robot r may enter its cell j only after robot q has left
     its cell i (reduced), sorted by (r, q, j). `deps[r][m]` lists the (q, i) of r's cell m;
     `dependents[q][i]` is the inverse, (r, j) in that order: who may go on once q leaves cell i.
-    Both are built from the arrays on first use (the prediction reads the arrays only)."""
+    Both, and the robots' `RobotActions`, are built from the arrays on first use (the
+    prediction reads the arrays only)."""
 
-    robots: tuple[RobotActions, ...]
+    tables: RobotTables
     dep_edges: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
     cell_size_m: float
     edges_before_reduction: int
 
+    @cached_property
+    def robots(self) -> tuple[RobotActions, ...]:
+        return tuple(self.tables.robot(r) for r in range(self.agents))
+
     @property
     def agents(self) -> int:
-        return len(self.robots)
+        return len(self.tables.cell_off) - 1
 
     @property
     def edges(self) -> int:
@@ -155,104 +177,36 @@ def robot_actions(path: np.ndarray) -> RobotActions:
     ))
 
 
-def fleet_robot_actions(paths: np.ndarray) -> tuple[RobotActions, ...]:
-    """`robot_actions` of every agent of `paths` (N, T + 1, 2) at once (the same values)."""
-    paths = np.asarray(paths, dtype=np.int64)
-    n = len(paths)
-    if n == 0:
-        return ()
-    keep = np.ones(paths.shape[:2], dtype=bool)
-    keep[:, 1:] = (paths[:, 1:] != paths[:, :-1]).any(axis=2)
-    owner, steps = np.nonzero(keep)  # row-major: robot by robot, steps in order
-    cells = paths[owner, steps]
-    sizes = keep.sum(axis=1)
-    off = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(sizes, out=off[1:])
-    moves = cells[1:] - cells[:-1]  # moves[g] from global cell g to g + 1 (across robots: unused)
-    is_move = np.ones(len(moves), dtype=bool)
-    is_move[off[1:-1] - 1] = False  # the last cell of a robot to the first of the next
-    bad = np.flatnonzero(is_move & (np.abs(moves).sum(axis=1) != 1))
-    if len(bad):
-        g = int(bad[0])
+def robot_tables(paths: np.ndarray) -> RobotTables:
+    """The `RobotTables` of `paths` (N, T + 1, 2); ValueError naming the first move that is not
+    a 4-neighbour step."""
+    paths = np.ascontiguousarray(paths, dtype=np.int64)
+    if paths.ndim != 3 and paths.size == 0:
+        paths = paths.reshape(0, 1, 2)  # no robots
+    if paths.ndim != 3 or paths.shape[2] != 2:
+        raise ValueError(f"paths must have the shape (N, T + 1, 2), got {paths.shape}")
+    *tables, bad = visits.robot_tables(paths)
+    if bad >= 0:
+        cells = tables[1]
         raise ValueError(
-            f"path jumps from {tuple(cells[g].tolist())} to {tuple(cells[g + 1].tolist())} "
+            f"path jumps from {tuple(cells[bad].tolist())} to {tuple(cells[bad + 1].tolist())} "
             "(not a 4-neighbour)"
         )
-    starts = is_move.copy()
-    starts[1:] &= ~(is_move[:-1] & (moves[1:] == moves[:-1]).all(axis=1))  # a run starts here
-    run_g = np.flatnonzero(starts)
-    run_robot = np.searchsorted(off, run_g, side="right") - 1
-    run_a = run_g - off[run_robot]
-    run_end = np.empty(len(run_g), dtype=np.int64)  # where the next run starts, or the last cell
-    run_end[:-1] = run_g[1:]
-    if len(run_g):
-        run_end[-1] = off[-1] - 1
-    last = np.r_[run_robot[1:] != run_robot[:-1], True] if len(run_g) else run_g.astype(bool)
-    run_end[last] = off[run_robot[last] + 1] - 1
-    run_b = run_end - off[run_robot]
-    code = (moves[run_g, 0] + 1) * 3 + (moves[run_g, 1] + 1)
-    heading = _HEADING[code]
-    first = np.r_[True, run_robot[1:] != run_robot[:-1]] if len(run_g) else run_g.astype(bool)
-    prev = np.r_[0.0, heading[:-1]] if len(run_g) else heading
-    turn = (heading - prev + math.pi) % (2 * math.pi) - math.pi  # _wrap, elementwise
-    turn[np.abs(np.abs(turn) - math.pi) < 1e-9] = math.pi  # a reversal: left by half a revolution
-    turn[first] = 0.0
-    roff = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(run_robot, minlength=n), out=roff[1:])
-    return tuple(
-        RobotActions(cells[off[r]:off[r + 1]], steps[off[r]:off[r + 1]],
-                     (run_a[roff[r]:roff[r + 1]], run_b[roff[r]:roff[r + 1]],
-                      heading[roff[r]:roff[r + 1]], turn[roff[r]:roff[r + 1]]))
-        for r in range(n)
-    )
+    return RobotTables(*tables)
 
 
-def _order(*keys: np.ndarray) -> np.ndarray:
-    """The order of `np.lexsort(keys[::-1])` (the first key primary), as one argsort of the keys
-    packed into one int64 when they fit (about 5x faster), else lexsort. Rows equal in every key
-    are equal rows, so any sort gives lexsort's sorted values."""
-    if not len(keys[0]):
-        return np.zeros(0, dtype=np.int64)
-    lows = [int(k.min()) for k in keys]
-    spans = [int(k.max()) - lo + 1 for k, lo in zip(keys, lows, strict=True)]
-    if math.prod(spans) >= 1 << 62:
-        return np.lexsort(keys[::-1])
-    packed = keys[0] - lows[0]
-    for k, lo, sp in zip(keys[1:], lows[1:], spans[1:], strict=True):
-        packed = packed * sp + (k - lo)
-    return np.argsort(packed)
+def fleet_robot_actions(paths: np.ndarray) -> tuple[RobotActions, ...]:
+    """`robot_actions` of every agent of `paths` (N, T + 1, 2) at once (the same values)."""
+    tables = robot_tables(paths)
+    return tuple(tables.robot(r) for r in range(len(tables.cell_off) - 1))
 
 
 def build_adg(paths: np.ndarray, cell_size_m: float = 1.0) -> ActionGraph:
-    """The ADG of a MAPF plan's `paths` (N, T + 1, 2): actions, dependencies, reduced."""
-    paths = np.asarray(paths, dtype=np.int64)
-    robots = fleet_robot_actions(paths)
-    n = len(robots)
-    # Visits of every cell in plan order (cell, entry step, robot, index of the cell on its path);
-    # each visitor waits for the previous visitor to leave (its own earlier visits aside).
-    sizes = [len(ra.cells) for ra in robots]
-    cells = np.concatenate([ra.cells for ra in robots]) if n else np.zeros((0, 2), dtype=np.int64)
-    step = np.concatenate([ra.steps for ra in robots]) if n else np.zeros(0, dtype=np.int64)
-    robot = np.repeat(np.arange(n, dtype=np.int64), sizes)
-    index = np.concatenate([np.arange(k, dtype=np.int64) for k in sizes]) if n else step
-    span = int(cells[:, 1].max()) + 2 if len(cells) else 1
-    cell = cells[:, 0] * span + cells[:, 1]
-    o = _order(cell, step, robot, index)
-    cell, robot, index = cell[o], robot[o], index[o]
-    pair = (cell[1:] == cell[:-1]) & (robot[1:] != robot[:-1])
-    q, i = robot[:-1][pair], index[:-1][pair]
-    r, j = robot[1:][pair], index[1:][pair]
-    before = int(pair.sum())
-    # Transitive reduction per robot pair (r waits for q): by r's cell, q's latest event first,
-    # an edge is implied by one into an earlier cell of r from a later event of q (Hönig et al.).
-    o = _order(r, q, j, -i)
-    r, q, i, j = r[o], q[o], i[o], j[o]
-    big = int(i.max()) + 2 if len(i) else 1
-    key = (r * n + q) * big + i  # groups (r, q) in increasing order, i within
-    prev = np.concatenate([[-1], np.maximum.accumulate(key)[:-1]])
-    keep = key > prev  # i above the running maximum of its group (the first of a group always)
-    r, q, i, j = r[keep], q[keep], i[keep], j[keep]
-    return ActionGraph(robots, (r, q, i, j), float(cell_size_m), before)
+    """The ADG of a MAPF plan's `paths` (N, T + 1, 2): actions, dependencies, reduced
+    (`visits.dependencies`: each visitor of a cell waits for the visitor before it)."""
+    tables = robot_tables(paths)
+    r, q, i, j, before = visits.dependencies(tables.cell_off, tables.cells, tables.steps)
+    return ActionGraph(tables, (r, q, i, j), float(cell_size_m), int(before))
 
 
 def find_cycle(adg: ActionGraph) -> list[tuple[int, int]] | None:
@@ -263,7 +217,7 @@ def find_cycle(adg: ActionGraph) -> list[tuple[int, int]] | None:
     # Event ids: per robot 2 M events in order e1 l0 e2 l1 ... eM l(M-1): enter(m) = 2(m-1),
     # leave(m) = 2m + 1 (both offset by the robot's base).
     base = np.zeros(adg.agents + 1, dtype=np.int64)
-    np.cumsum([2 * ra.moves for ra in adg.robots], out=base[1:])
+    base[1:] = 2 * np.cumsum(np.diff(adg.tables.cell_off) - 1)
     total = int(base[-1])
     r, q, i, j = adg.dep_edges
     src = base[q] + 2 * i + 1

@@ -622,19 +622,10 @@ def flatten(adg: ActionGraph) -> FlatGraph:
     cached = adg.__dict__.get("_flat")
     if cached is not None:
         return cached
-    robots = adg.robots
-    n = len(robots)
-    sizes = np.array([ra.moves + 1 for ra in robots], dtype=np.int64)
-    cell_off = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(sizes, out=cell_off[1:])
-    run_off = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum([len(ra.run_table[0]) for ra in robots], out=run_off[1:])
-
-    def runs_column(k: int, dtype) -> np.ndarray:
-        return np.concatenate([ra.run_table[k] for ra in robots]).astype(dtype) if n else np.zeros(0, dtype)
-
-    run_a, run_b = runs_column(0, np.int64), runs_column(1, np.int64)
-    run_turn = runs_column(3, np.float64)
+    tb = adg.tables
+    n = adg.agents
+    cell_off, run_off = tb.cell_off, tb.run_off
+    run_a, run_b, run_turn = tb.run_a, tb.run_b, tb.turn
     # actions per robot (actions.action_list): pause, then per run [rotate] drive pause
     runs_of = np.diff(run_off)
     rotates = np.zeros(len(run_a), dtype=bool)

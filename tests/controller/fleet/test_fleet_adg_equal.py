@@ -151,18 +151,28 @@ def test_kernel_equals_the_plain_reference(some_plans, tick):
     assert checked == 21
 
 
-def test_packed_order_is_lexsorts_order():
-    """build_adg's one-argsort order gives lexsort's sorted rows, also with repeated rows,
-    negative keys and keys too wide to pack (then it is lexsort itself)."""
-    from controller.fleet.adg import _order
-
+def test_the_kernels_on_odd_plans():
+    """The counting sorts, their sparse-key fallback and the run table on odd plans: far-apart
+    and negative coordinates, revisits of a cell, robots that never move, no robots; a jump is
+    refused naming its cells."""
     rng = np.random.default_rng(3)
-    for wide in (False, True):
-        keys = [rng.integers(-5, 40, 500) for _ in range(4)]
-        if wide:
-            keys[0] = keys[0] * (1 << 50)
-        o = _order(*keys)
-        ref = np.lexsort(keys[::-1])
-        for k in keys:
-            assert (k[o] == k[ref]).all()
-    assert len(_order(np.zeros(0, dtype=np.int64))) == 0
+    for offset in ((0, 0), (-7, -3), (1 << 40, 5), (3, -(1 << 41))):
+        moves = np.array([(1, 0), (-1, 0), (0, 1), (0, -1), (0, 0)])
+        paths = np.zeros((6, 40, 2), dtype=np.int64)
+        paths[:, 0] = rng.integers(0, 4, size=(6, 2))
+        for t in range(1, 40):
+            paths[:, t] = paths[:, t - 1] + moves[rng.integers(0, 5, size=6)]
+        paths[5] = paths[5, 0]  # never moves
+        paths += np.array(offset)
+        adg = build_adg(paths)
+        for ra, p in zip(adg.robots, paths, strict=True):
+            one = robot_actions(p)
+            assert ra.runs == one.runs
+            assert (ra.cells == one.cells).all() and (ra.steps == one.steps).all()
+        got = {(r, j, q, i) for r, per in enumerate(adg.deps) for j, d in enumerate(per) for q, i in d}
+        assert got == reference_deps(paths)
+        r, q, _, j = adg.dep_edges
+        assert (np.diff(r * 1000 * 1000 + q * 1000 + j) > 0).all()  # sorted by (r, q, j)
+    assert build_adg(np.zeros((0, 5, 2), dtype=np.int64)).agents == 0
+    with pytest.raises(ValueError, match=r"path jumps from \(2, 1\) to \(4, 1\)"):
+        build_adg(np.array([[(1, 1), (1, 1), (2, 1), (4, 1)], [(5, 5)] * 4]))
