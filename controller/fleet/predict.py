@@ -110,6 +110,9 @@ class Propagator:
               lim.alpha_max_radps2, lim.jerk_ang_radps3] for lim in limits],
             dtype=np.float64,
         ).reshape(len(limits), 7)
+        # robots with bitwise-equal limits share the kernel's table of times along whole runs
+        self._cls = (np.unique(self._lim.view(np.int64), axis=0, return_inverse=True)[1]
+                     .reshape(-1).astype(np.int64) if len(limits) else np.zeros(0, dtype=np.int64))
         self._flat = flatten(adg)
 
     def run(self, state: FleetState | None = None) -> Prediction:
@@ -130,7 +133,7 @@ class Propagator:
             float(state.now_s), self._geo, self.tick, self._lim, f.cell_off, f.run_off, f.run_a,
             f.run_b, f.run_turn, f.act_off, f.act_kind, f.act_run, f.dep_ptr, f.dep_q, f.dep_i,
             f.dnt_ptr, f.dnt_r, f.dnt_j, st_index, st_start, st_x0, st_target, st_hold, left,
-            st_done,
+            st_done, self._cls,
         )
         if bad:  # the lazy walk's merge would not be the sort of the items (propagate.py)
             raise RuntimeError(f"{bad} crossing or check instants out of time order along a move")

@@ -16,8 +16,8 @@ reference in tests/controller/fleet/predict_reference.py; equal to 1e-9 s on ran
 - leaves of cells no robot waits for are done when they become the robot's next item, off the
   heap, and counted as the events they were (the leave and its deferred release).
 
-The S-curve of `scurve.py` is repeated here as njit functions on (tj, ta, tv, a, v) (same
-closed forms, same operations); `controller.fleet.scurve` stays the one the followers use.
+The S-curve of `scurve.py` is repeated as njit functions in `timing.py` (same closed forms,
+same operations); `controller.fleet.scurve` stays the one the followers use.
 """
 
 from __future__ import annotations
@@ -28,125 +28,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller.fleet.adg import ActionGraph
+from controller.fleet.timing import sc_deviation, sc_duration, sc_make, sc_prep, sc_time_at_p
 from planner.geometry.jit import njit
 
 RELEASE, LEAVE, END, DECIDE, CHECK = -1, 0, 1, 2, 3
 PAUSE, ROTATE, DRIVE = 0, 1, 2
-
-
-# -- the S-curve (scurve.py), on tuples ------------------------------------------------------
-@njit(cache=True)
-def sc_make(distance, v_max, a_max, j_max):
-    """(d, tj, ta, tv, a_peak, v_peak) of `scurve.scurve`."""
-    d = abs(distance)
-    if d == 0.0:
-        return (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    inv_j = 0.0 if math.isinf(j_max) else 1.0 / j_max
-    if math.isinf(a_max) and inv_j == 0.0:
-        return (d, 0.0, 0.0, d / v_max, math.inf, v_max)
-    if not math.isinf(a_max) and a_max * a_max * inv_j <= v_max:
-        tj, ta, a = a_max * inv_j, v_max / a_max - a_max * inv_j, a_max
-    else:
-        tj = math.sqrt(v_max * inv_j)
-        ta = 0.0
-        a = v_max / tj if tj > 0 else math.inf
-    if v_max * (2.0 * tj + ta) <= d:
-        return (d, tj, ta, d / v_max - (2.0 * tj + ta), a, v_max)
-    if inv_j == 0.0:
-        t = math.sqrt(d / a_max)
-        return (d, 0.0, t, 0.0, a_max, a_max * t)
-    if not math.isinf(a_max):
-        r = a_max * inv_j
-        u = 0.5 * (-r + math.sqrt(r * r + 4.0 * d / a_max))
-        if u >= r:
-            return (d, r, u - r, 0.0, a_max, a_max * u)
-    tj = (d * inv_j / 2.0) ** (1.0 / 3.0)
-    return (d, tj, 0.0, 0.0, j_max * tj, j_max * tj * tj)
-
-
-@njit(cache=True)
-def sc_duration(c):
-    return 4.0 * c[1] + 2.0 * c[2] + c[3]
-
-
-@njit(cache=True)
-def _accel_position(t, tj, ta, a):
-    j = a / tj if tj > 0.0 else math.inf
-    if t <= tj:
-        return j * t**3.0 / 6.0
-    x1 = a * tj * tj / 6.0 if tj > 0.0 else 0.0
-    v1 = 0.5 * a * tj
-    if t <= tj + ta:
-        u = t - tj
-        return x1 + v1 * u + 0.5 * a * u * u
-    x2 = x1 + v1 * ta + 0.5 * a * ta * ta
-    v2 = v1 + a * ta
-    u = t - tj - ta
-    return x2 + v2 * u + 0.5 * a * u * u - (j * u**3.0 / 6.0 if tj > 0.0 else 0.0)
-
-
-@njit(cache=True)
-def _accel_time(y, tj, ta, a):
-    if tj > 0.0:
-        j = a / tj
-        x1 = j * tj**3.0 / 6.0
-        if y <= x1:
-            return (6.0 * y / j) ** (1.0 / 3.0)
-    else:
-        j, x1 = math.inf, 0.0
-    v1 = 0.5 * a * tj
-    x2 = x1 + v1 * ta + 0.5 * a * ta * ta
-    if y <= x2:
-        if a * ta == 0.0:
-            return tj
-        return tj + (-v1 + math.sqrt(max(v1 * v1 + 2.0 * a * (y - x1), 0.0))) / a
-    v2 = v1 + a * ta
-    lo, hi = 0.0, tj
-    w = min(max((y - x2) / v2, 0.0), tj) if v2 > 0 else 0.5 * tj
-    for _ in range(30):
-        f = x2 + v2 * w + 0.5 * a * w * w - j * w**3.0 / 6.0 - y
-        if f > 0:
-            hi = w
-        else:
-            lo = w
-        df = v2 + a * w - 0.5 * j * w * w
-        step = w - f / df if df > 0 else 0.5 * (lo + hi)
-        w_new = step if lo < step < hi else 0.5 * (lo + hi)
-        if abs(w_new - w) < 1e-15:
-            w = w_new
-            break
-        w = w_new
-    return tj + ta + w
-
-
-@njit(cache=True)
-def sc_time_at(c, x):
-    """`SCurve.time_at`."""
-    if x <= 0.0:
-        return 0.0
-    if x >= c[0]:
-        return sc_duration(c)
-    tj, ta, a = c[1], c[2], c[4]
-    half = 2.0 * tj + ta
-    x_half = _accel_position(half, tj, ta, a)
-    if x <= x_half:
-        return _accel_time(x, tj, ta, a)
-    if x <= c[0] - x_half:
-        return half + (x - x_half) / c[5]
-    return sc_duration(c) - _accel_time(c[0] - x, tj, ta, a)
-
-
-@njit(cache=True)
-def sc_deviation(short, full):
-    """`scurve.deviation_s`."""
-    if short[0] >= full[0]:
-        return sc_duration(full)
-    eps = 1e-12
-    if short[1] < full[1] - eps:
-        return short[1]
-    if short[2] < full[2] - eps:
-        return short[1] + short[2]
-    return 2.0 * short[1] + short[2] + short[3]
 
 
 # -- the heap of (t, kind, seq, robot, cell) ---------------------------------------------------
@@ -204,9 +90,11 @@ def _pop(ht, hk, hs, hr, hm, size):
 
 # -- the propagation ---------------------------------------------------------------------------
 # A robot's current move, per robot: pf[r] (floats) and pk[r] (ints), by these columns.
-T0, X0, TGT, NOW, CURVE, LT, CT, ET, QT = 0, 1, 2, 3, 4, 10, 11, 12, 13  # pf: CURVE .. CURVE + 5
-RA, RB, CLK, LCUR, CCUR, LM, CM, QK, QM, BAD = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9  # pk
+T0, X0, TGT, NOW, CURVE, LT, CT, ET, QT, PREP = 0, 1, 2, 3, 4, 10, 11, 12, 13, 14  # pf: CURVE ..
+# CURVE + 5 the move's curve, PREP .. PREP + 12 its sc_prep
+RA, RB, CLK, LCUR, CCUR, LM, CM, QK, QM, BAD, FRESH, CLS = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11  # pk
 NEVER = 1 << 62  # zero_at of a cell not released yet
+GO_NONE, GO_EMIT, GO_ACTION, GO_DRIVE, GO_RESUME = 0, 1, 2, 3, 4  # what a robot does after an event
 
 
 @njit(cache=True, inline="always")
@@ -216,24 +104,39 @@ def _curve(pf, r):
 
 
 @njit(cache=True, inline="always")
+def _prep(pf, r):
+    return (pf[r, PREP], pf[r, PREP + 1], pf[r, PREP + 2], pf[r, PREP + 3], pf[r, PREP + 4],
+            pf[r, PREP + 5], pf[r, PREP + 6], pf[r, PREP + 7], pf[r, PREP + 8], pf[r, PREP + 9],
+            pf[r, PREP + 10], pf[r, PREP + 11], pf[r, PREP + 12])
+
+
+@njit(cache=True, inline="always")
 def _before(t1, k1, m1, t2, k2, m2):
     """(t1, k1, m1) < (t2, k2, m2), as Python compares the tuples."""
     return t1 < t2 or (t1 == t2 and (k1 < k2 or (k1 == k2 and m1 < m2)))
 
 
 @njit(cache=True, inline="always")
-def _next_leave(r, pf, pk, geo):
+def _next_leave(r, pf, pk, memo, geo):
     """The move's next leave item (pf LT, pk LM; LM = -1: none left), walking its cells on from
     the cursor: a leave of each cell not yet left whose exit point the move reaches."""
     a, b = pk[r, RA], pk[r, RB]
     c, rho = geo[0], geo[1]
     t0, x0, target, now = pf[r, T0], pf[r, X0], pf[r, TGT], pf[r, NOW]
     m = pk[r, LCUR]
+    fresh, cls = pk[r, FRESH], pk[r, CLS]
     while m < b:
         xl = (m - a + 0.5) * c + rho
         if not xl <= target + 1e-12:
             break
-        t = t0 + sc_time_at(_curve(pf, r), xl - x0)
+        if fresh < 0:
+            t = t0 + sc_time_at_p(_prep(pf, r), xl - x0)
+        else:  # a whole run from rest: the same curve and point as every such run's
+            v = memo[cls, fresh, m - a, 0]
+            if math.isnan(v):
+                v = sc_time_at_p(_prep(pf, r), xl - x0)
+                memo[cls, fresh, m - a, 0] = v
+            t = t0 + v
         m += 1
         if t >= now - 1e-12:
             if t < pf[r, LT]:
@@ -286,7 +189,7 @@ def _emit(r, pf, pk):
 
 
 @njit(cache=True, inline="always")
-def _free_leaves(r, pf, pk, geo, tick, cell_off, dnt_ptr, leave, left, ctr):
+def _free_leaves(r, pf, pk, memo, geo, tick, cell_off, dnt_ptr, leave, left, ctr):
     """Leaves of cells no robot waits for, while they are the robot's next item: done here,
     off the heap (they release nobody, and only the robot's own items, which come after them,
     read them). Counted as the events (the leave and its deferred release) they would be."""
@@ -301,13 +204,13 @@ def _free_leaves(r, pf, pk, geo, tick, cell_off, dnt_ptr, leave, left, ctr):
         ctr[2] += 1
         if tick > 0 and math.ceil(t / tick - 1e-9) * tick > t:
             ctr[2] += 1
-        _next_leave(r, pf, pk, geo)
+        _next_leave(r, pf, pk, memo, geo)
         _emit(r, pf, pk)
 
 
 @njit(cache=True, inline="always")
 def _plan_drive(r, now, geo, tick, lim, cell_off, run_a, run_b, act_run, act_off, st_index,
-                st_start, st_x0, st_target, left, zero_at, ctr, lg, pf, pk):
+                st_start, st_x0, st_target, left, zero_at, ctr, lg, pf, pk, memo):
     """A new rest-to-rest move of the drive under way, from (st_start, st_x0) to st_target (nan:
     the run's end), planned at `now`. Its items are walked lazily (`_next_leave`,
     `_next_check`): a move cut short by a brake costs only the cells it reached. Its entry
@@ -321,19 +224,24 @@ def _plan_drive(r, now, geo, tick, lim, cell_off, run_a, run_b, act_run, act_off
     pf[r, T0], pf[r, X0], pf[r, TGT], pf[r, NOW] = t0, x0, target, now
     for q in range(6):
         pf[r, CURVE + q] = full[q]
+    prep = sc_prep(full)
+    for q in range(13):
+        pf[r, PREP + q] = prep[q]
     pf[r, LT], pf[r, CT], pf[r, ET] = -math.inf, -math.inf, t0 + sc_duration(full)
     pk[r, RA], pk[r, RB], pk[r, CLK] = a, b, ctr[0]
     pk[r, LCUR], pk[r, CCUR] = max(a, left[r]), a + 1
+    fresh = x0 == 0.0 and target == (b - a) * geo[0] and b - a < memo.shape[1]
+    pk[r, FRESH] = b - a if fresh else -1
     p = ctr[1]
     lg[p, 0], lg[p, 1], lg[p, 2], lg[p, 3], lg[p, 4], lg[p, 5] = r, t0, x0, target, now, ru
     ctr[1] = p + 1
-    _next_leave(r, pf, pk, geo)
+    _next_leave(r, pf, pk, memo, geo)
     _next_check(r, pf, pk, geo, tick, lim, cell_off, zero_at)
     _emit(r, pf, pk)
 
 
 @njit(cache=True)
-def _write_enters(lg, count, geo, lim, cell_off, run_a, run_b, enter):
+def _write_enters(lg, count, geo, lim, cell_off, run_a, run_b, enter, pk, memo):
     """Each cell's entry time from the last move that was planned over it and entered it after
     its plan's instant (the moves of the log, latest first; a move's entry times rise along
     the run, so each stops at its first entry before its instant)."""
@@ -343,7 +251,9 @@ def _write_enters(lg, count, geo, lim, cell_off, run_a, run_b, enter):
         r, ru = int(lg[p, 0]), int(lg[p, 5])
         t0, x0, target, now = lg[p, 1], lg[p, 2], lg[p, 3], lg[p, 4]
         a, b = run_a[ru], run_b[ru]
-        full = sc_make(target - x0, lim[r, 0], lim[r, 1], lim[r, 2])
+        prep = sc_prep(sc_make(target - x0, lim[r, 0], lim[r, 1], lim[r, 2]))
+        fresh = b - a if x0 == 0.0 and target == (b - a) * c and b - a < memo.shape[1] else -1
+        cls = pk[r, CLS]
         # the last k in 1 .. b - a whose entry point (k - 1/2) c - rho is within the move
         k = min(max(int(math.floor((target + 1e-12 + rho) / c + 0.5)), 0), b - a)
         while k < b - a and (k + 0.5) * c - rho <= target + 1e-12:
@@ -356,7 +266,14 @@ def _write_enters(lg, count, geo, lim, cell_off, run_a, run_b, enter):
             if not xi > x0:
                 break
             if not done[g0 + k]:
-                te = t0 + sc_time_at(full, xi - x0)
+                if fresh < 0:
+                    te = t0 + sc_time_at_p(prep, xi - x0)
+                else:  # a whole run from rest (memo as in _next_leave)
+                    v = memo[cls, fresh, k, 1]
+                    if math.isnan(v):
+                        v = sc_time_at_p(prep, xi - x0)
+                        memo[cls, fresh, k, 1] = v
+                    te = t0 + v
                 if te < now - 1e-12:
                     break
                 enter[g0 + k] = te
@@ -367,10 +284,11 @@ def _write_enters(lg, count, geo, lim, cell_off, run_a, run_b, enter):
 @njit(cache=True)
 def propagate(now0, geo, tick, lim, cell_off, run_off, run_a, run_b, run_turn, act_off, act_kind,
               act_run, dep_ptr, dep_q, dep_i, dnt_ptr, dnt_r, dnt_j, st_index, st_start, st_x0,
-              st_target, st_hold, left, st_done):
+              st_target, st_hold, left, st_done, lim_cls):
     """Propagate from the state arrays (changed in place); returns (arrival, enter, leave, holds,
-    hold_s, waiting_on, events, bad). `lim[r]`: v, a, j, t_p, v_i, alpha, jerk_ang; `bad`
-    counts items out of time order within a stream (0, or the result is not the sort's)."""
+    hold_s, waiting_on, events, bad). `lim[r]`: v, a, j, t_p, v_i, alpha, jerk_ang; `lim_cls[r]`
+    numbers robot r's limits (bitwise-equal rows, one number); `bad` counts items out of time
+    order within a stream (0, or the result is not the sort's)."""
     n = len(cell_off) - 1
     total = cell_off[n]
     enter = np.full(total, np.nan)
@@ -396,8 +314,17 @@ def propagate(now0, geo, tick, lim, cell_off, run_off, run_a, run_b, run_turn, a
     hr = np.empty(cap, dtype=np.int64)
     hm = np.empty(cap, dtype=np.int64)
     size = 0
-    pf = np.zeros((n, 14))
-    pk = np.zeros((n, 10), dtype=np.int64)
+    pf = np.zeros((n, PREP + 13))
+    pk = np.zeros((n, 12), dtype=np.int64)
+    pk[:, CLS] = lim_cls
+    # Times along whole runs from rest, per class of equal limits (lim_cls), run length and
+    # cell: computed once, read by every such move (nan: not yet).
+    longest = 0
+    for ru in range(len(run_a)):
+        longest = max(longest, run_b[ru] - run_a[ru])
+    classes = lim_cls.max() + 1 if n else 1
+    top = min(longest, 128, int(math.sqrt(2e6 / classes)))
+    memo = np.full((classes, top + 1, top + 1, 2), np.nan)
     ctr = np.zeros(3, dtype=np.int64)  # the release clock, the moves logged, events off the heap
     lg = np.empty((4 * n + 64, 6))  # the moves planned: r, t0, x0, target, now, run
     seq = 0
@@ -418,22 +345,107 @@ def propagate(now0, geo, tick, lim, cell_off, run_off, run_a, run_b, run_turn, a
             st_x0[r], st_target[r] = st_target[r], math.nan
             st_hold[r] = -1
         _plan_action(r, now0, geo, tick, lim, cell_off, run_a, run_b, run_turn, act_off, act_kind,
-                     act_run, st_index, st_start, st_x0, st_target, left, zero_at, ctr, lg, pf, pk)
-        _free_leaves(r, pf, pk, geo, tick, cell_off, dnt_ptr, leave, left, ctr)
+                     act_run, st_index, st_start, st_x0, st_target, left, zero_at, ctr, lg, pf, pk, memo)
+        _free_leaves(r, pf, pk, memo, geo, tick, cell_off, dnt_ptr, leave, left, ctr)
         size = _push(ht, hk, hs, hr, hm, size, pf[r, QT], pk[r, QK], seq, r, -2)
         seq += 1
     events = 0
-    while size > 0:
+    # Deferred releases come in time order (each at the tick after a leave, and leaves are
+    # popped in time order): a queue of their own, merged with the heap by (t, kind, seq).
+    qt = np.empty(total + 1)
+    qs = np.empty(total + 1, dtype=np.int64)
+    qr = np.empty(total + 1, dtype=np.int64)
+    qm = np.empty(total + 1, dtype=np.int64)
+    q_head, q_tail = 0, 0
+    while size > 0 or q_head < q_tail:
         if ctr[1] + n + 2 > lg.shape[0]:  # room for the moves one event can plan
             grown = np.empty((2 * lg.shape[0], 6))
             grown[:ctr[1]] = lg[:ctr[1]]
             lg = grown
-        size = _pop(ht, hk, hs, hr, hm, size)
-        t, kind, r = ht[size], hk[size], hr[size]
+        if q_head < q_tail and (size == 0 or _before(qt[q_head], RELEASE, qs[q_head], ht[0], hk[0],
+                                                     hs[0])):
+            t, kind, r, mm = qt[q_head], RELEASE, qr[q_head], qm[q_head]
+            q_head += 1
+        else:
+            size = _pop(ht, hk, hs, hr, hm, size)
+            t, kind, r, mm = ht[size], hk[size], hr[size], hm[size]
         events += 1
+        # What robot r does next, at the end of the loop (each helper has one call site there,
+        # so the inlined code is not repeated per branch), and a cell whose leave releases its
+        # dependents now (-1: none).
+        then, g_rel = GO_EMIT, -1
         if kind == RELEASE:
-            g = cell_off[r] + hm[size]
-            for e in range(dnt_ptr[g], dnt_ptr[g + 1]):
+            then, g_rel = GO_NONE, cell_off[r] + mm
+        elif kind == DECIDE:  # the tick at which the follower acts on an action's end
+            if mm == -3:  # a drive after a turn: planned with the releases seen by now
+                then = GO_ACTION
+            elif remaining[cell_off[r] + mm] > 0:  # at the stop, still not released: hold
+                waiting_on[r] = mm
+                then = GO_NONE
+            else:  # released by the tick it stopped at: on from the stop, as if at once
+                st_x0[r], st_target[r], st_hold[r] = st_target[r], math.nan, -1
+                then = GO_DRIVE
+        else:
+            m = pk[r, QM]
+            base = cell_off[r]
+            if kind == LEAVE:
+                leave[base + m] = t
+                left[r] = m + 1
+                t_eff = math.ceil(t / tick - 1e-9) * tick if tick > 0 else t
+                if t_eff <= t:
+                    g_rel = base + m
+                elif q_tail < len(qt) and (q_head == q_tail or t_eff >= qt[q_tail - 1]):
+                    qt[q_tail], qs[q_tail], qr[q_tail], qm[q_tail] = t_eff, seq, r, m
+                    q_tail += 1
+                    seq += 1
+                else:  # (out of time order: cannot happen; the heap keeps it exact anyway)
+                    size = _push(ht, hk, hs, hr, hm, size, t_eff, RELEASE, seq, r, m)
+                    seq += 1
+            elif kind == CHECK:
+                if remaining[base + m] > 0:  # not released: brake to the stop before cell m
+                    st_target[r] = (m - pk[r, RA] - 0.5) * geo[0] - geo[1] - geo[2]
+                    holds[r] += 1
+                    then = GO_DRIVE
+                else:
+                    _next_check(r, pf, pk, geo, tick, lim, cell_off, zero_at)
+            elif kind == END:
+                then = GO_NONE
+                ci = act_off[r] + st_index[r]
+                if act_kind[ci] == DRIVE and not math.isnan(st_target[r]):
+                    a, b = pk[r, RA], pk[r, RB]
+                    hm_ = -1
+                    for k in range(1, b - a + 1):
+                        if abs((k - 0.5) * geo[0] - geo[1] - geo[2] - st_target[r]) < 1e-9:
+                            hm_ = a + k
+                            break
+                    st_hold[r] = hm_
+                    st_start[r] = t
+                    t_k = math.ceil(t / tick - 1e-9) * tick if tick > 0 else t
+                    if t_k > t:  # the follower sees it has stopped at its next tick
+                        size = _push(ht, hk, hs, hr, hm, size, t_k, DECIDE, seq, r, hm_)
+                        seq += 1
+                    elif remaining[base + hm_] > 0:
+                        waiting_on[r] = hm_
+                    else:
+                        then = GO_RESUME
+                else:  # the next action
+                    st_index[r] += 1
+                    if st_index[r] >= act_off[r + 1] - act_off[r]:
+                        arrival[r] = t
+                        st_done[r] = t
+                    else:
+                        st_start[r], st_x0[r], st_target[r], st_hold[r] = t, 0.0, math.nan, -1
+                        ci = act_off[r] + st_index[r]
+                        t_k = math.ceil(t / tick - 1e-9) * tick if tick > 0 else t
+                        if act_kind[ci] == DRIVE and act_kind[ci - 1] == ROTATE and t_k > t:
+                            # the follower starts this drive at the tick it sees the turn end,
+                            # with what it knows then (its start time stays the turn's end)
+                            size = _push(ht, hk, hs, hr, hm, size, t_k, DECIDE, seq, r, -3)
+                            seq += 1
+                        else:
+                            then = GO_ACTION
+        if g_rel >= 0:  # the dependents of the cell left: those now free to enter go on
+            for e in range(dnt_ptr[g_rel], dnt_ptr[g_rel + 1]):
                 rr, j = dnt_r[e], dnt_j[e]
                 gj = cell_off[rr] + j
                 remaining[gj] -= 1
@@ -444,127 +456,42 @@ def propagate(now0, geo, tick, lim, cell_off, run_off, run_a, run_b, run_turn, a
                         size, seq = _resume(rr, t, size, seq, ht, hk, hs, hr, hm, geo, tick, lim,
                                             cell_off, run_a, run_b, act_run, act_off, st_index,
                                             st_start, st_x0, st_target, st_hold, left, zero_at, ctr,
-                                            lg, pf, pk, waiting_on, hold_s, leave, dnt_ptr)
-            continue
-        if kind == DECIDE:  # the tick at which the follower acts on an action's end
-            m = hm[size]
-            if m == -3:  # a drive after a turn: planned with the releases seen by now
-                _plan_action(r, t, geo, tick, lim, cell_off, run_a, run_b, run_turn, act_off,
-                             act_kind, act_run, st_index, st_start, st_x0, st_target, left,
-                             zero_at, ctr, lg, pf, pk)
-            elif remaining[cell_off[r] + m] > 0:  # at the stop, still not released: hold
-                waiting_on[r] = m
-                continue
-            else:  # released by the tick it stopped at: on from the stop, as if at once
-                st_x0[r], st_target[r], st_hold[r] = st_target[r], math.nan, -1
-                _plan_drive(r, t, geo, tick, lim, cell_off, run_a, run_b, act_run, act_off,
-                            st_index, st_start, st_x0, st_target, left, zero_at, ctr, lg, pf, pk)
-            _free_leaves(r, pf, pk, geo, tick, cell_off, dnt_ptr, leave, left, ctr)
-            size = _push(ht, hk, hs, hr, hm, size, pf[r, QT], pk[r, QK], seq, r, -2)
-            seq += 1
-            continue
-        m = pk[r, QM]
-        base = cell_off[r]
+                                            lg, pf, pk, memo, waiting_on, hold_s, leave, dnt_ptr)
         if kind == LEAVE:
-            leave[base + m] = t
-            left[r] = m + 1
-            deferred = False
-            if tick > 0:
-                t_eff = math.ceil(t / tick - 1e-9) * tick
-                if t_eff > t:
-                    size = _push(ht, hk, hs, hr, hm, size, t_eff, RELEASE, seq, r, m)
-                    seq += 1
-                    deferred = True
-            if not deferred:
-                g = base + m
-                for e in range(dnt_ptr[g], dnt_ptr[g + 1]):
-                    rr, j = dnt_r[e], dnt_j[e]
-                    gj = cell_off[rr] + j
-                    remaining[gj] -= 1
-                    if remaining[gj] == 0:
-                        zero_at[gj] = ctr[0]
-                        ctr[0] += 1
-                        if waiting_on[rr] == j:
-                            size, seq = _resume(rr, t, size, seq, ht, hk, hs, hr, hm, geo, tick, lim,
-                                                cell_off, run_a, run_b, act_run, act_off, st_index,
-                                                st_start, st_x0, st_target, st_hold, left, zero_at, ctr,
-                                                lg, pf, pk, waiting_on, hold_s, leave, dnt_ptr)
-            _next_leave(r, pf, pk, geo)
-        elif kind == CHECK:
-            if remaining[base + m] > 0:  # not released: brake to the stop before cell m
-                st_target[r] = (m - pk[r, RA] - 0.5) * geo[0] - geo[1] - geo[2]
-                holds[r] += 1
-                _plan_drive(r, t, geo, tick, lim, cell_off, run_a, run_b, act_run, act_off,
-                            st_index, st_start, st_x0, st_target, left, zero_at, ctr, lg, pf, pk)
-                _free_leaves(r, pf, pk, geo, tick, cell_off, dnt_ptr, leave, left, ctr)
-                size = _push(ht, hk, hs, hr, hm, size, pf[r, QT], pk[r, QK], seq, r, -2)
-                seq += 1
-                continue
-            _next_check(r, pf, pk, geo, tick, lim, cell_off, zero_at)
-        elif kind == END:
-            ci = act_off[r] + st_index[r]
-            if act_kind[ci] == DRIVE and not math.isnan(st_target[r]):
-                a, b = pk[r, RA], pk[r, RB]
-                hm_ = -1
-                for k in range(1, b - a + 1):
-                    if abs((k - 0.5) * geo[0] - geo[1] - geo[2] - st_target[r]) < 1e-9:
-                        hm_ = a + k
-                        break
-                st_hold[r] = hm_
-                st_start[r] = t
-                t_k = math.ceil(t / tick - 1e-9) * tick if tick > 0 else t
-                if t_k > t:  # the follower sees it has stopped at its next tick
-                    size = _push(ht, hk, hs, hr, hm, size, t_k, DECIDE, seq, r, hm_)
-                    seq += 1
-                    continue
-                if remaining[base + hm_] > 0:
-                    waiting_on[r] = hm_
-                else:
-                    size, seq = _resume(r, t, size, seq, ht, hk, hs, hr, hm, geo, tick, lim,
-                                        cell_off, run_a, run_b, act_run, act_off, st_index,
-                                        st_start, st_x0, st_target, st_hold, left, zero_at, ctr,
-                                        lg, pf, pk, waiting_on, hold_s, leave, dnt_ptr)
-                continue
-            # the next action
-            st_index[r] += 1
-            if st_index[r] >= act_off[r + 1] - act_off[r]:
-                arrival[r] = t
-                st_done[r] = t
-                continue
-            st_start[r], st_x0[r], st_target[r], st_hold[r] = t, 0.0, math.nan, -1
-            ci = act_off[r] + st_index[r]
-            if tick > 0 and act_kind[ci] == DRIVE and act_kind[ci - 1] == ROTATE:
-                # the follower starts this drive at the tick it sees the turn end, with what it
-                # knows then (its start time stays the turn's end)
-                t_k = math.ceil(t / tick - 1e-9) * tick
-                if t_k > t:
-                    size = _push(ht, hk, hs, hr, hm, size, t_k, DECIDE, seq, r, -3)
-                    seq += 1
-                    continue
+            _next_leave(r, pf, pk, memo, geo)
+        if then == GO_NONE:
+            continue
+        if then == GO_RESUME:
+            size, seq = _resume(r, t, size, seq, ht, hk, hs, hr, hm, geo, tick, lim, cell_off,
+                                run_a, run_b, act_run, act_off, st_index, st_start, st_x0,
+                                st_target, st_hold, left, zero_at, ctr, lg, pf, pk, memo, waiting_on,
+                                hold_s, leave, dnt_ptr)
+            continue
+        if then == GO_ACTION:
             _plan_action(r, t, geo, tick, lim, cell_off, run_a, run_b, run_turn, act_off, act_kind,
                          act_run, st_index, st_start, st_x0, st_target, left, zero_at, ctr, lg,
-                         pf, pk)
-            _free_leaves(r, pf, pk, geo, tick, cell_off, dnt_ptr, leave, left, ctr)
-            size = _push(ht, hk, hs, hr, hm, size, pf[r, QT], pk[r, QK], seq, r, -2)
-            seq += 1
-            continue
-        _emit(r, pf, pk)  # after a leave or a check passed: the robot's next item
-        _free_leaves(r, pf, pk, geo, tick, cell_off, dnt_ptr, leave, left, ctr)
+                         pf, pk, memo)
+        elif then == GO_DRIVE:
+            _plan_drive(r, t, geo, tick, lim, cell_off, run_a, run_b, act_run, act_off, st_index,
+                        st_start, st_x0, st_target, left, zero_at, ctr, lg, pf, pk, memo)
+        else:  # after a leave or a check passed: the robot's next item
+            _emit(r, pf, pk)
+        _free_leaves(r, pf, pk, memo, geo, tick, cell_off, dnt_ptr, leave, left, ctr)
         size = _push(ht, hk, hs, hr, hm, size, pf[r, QT], pk[r, QK], seq, r, -2)
         seq += 1
-    _write_enters(lg, ctr[1], geo, lim, cell_off, run_a, run_b, enter)
+    _write_enters(lg, ctr[1], geo, lim, cell_off, run_a, run_b, enter, pk, memo)
     return (arrival, enter, leave, holds, hold_s, waiting_on, events + ctr[2],
             int(pk[:, BAD].sum()))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _plan_action(r, now, geo, tick, lim, cell_off, run_a, run_b, run_turn, act_off, act_kind,
-                 act_run, st_index, st_start, st_x0, st_target, left, zero_at, ctr, lg, pf, pk):
+                 act_run, st_index, st_start, st_x0, st_target, left, zero_at, ctr, lg, pf, pk, memo):
     ci = act_off[r] + st_index[r]
     kind = act_kind[ci]
     if kind == DRIVE:
         _plan_drive(r, now, geo, tick, lim, cell_off, run_a, run_b, act_run, act_off, st_index,
-                    st_start, st_x0, st_target, left, zero_at, ctr, lg, pf, pk)
+                    st_start, st_x0, st_target, left, zero_at, ctr, lg, pf, pk, memo)
         return
     if kind == PAUSE:
         dur = max(lim[r, 3] - st_x0[r], 0.0)
@@ -578,7 +505,7 @@ def _plan_action(r, now, geo, tick, lim, cell_off, run_a, run_b, run_turn, act_o
 
 @njit(cache=True)
 def _resume(r, t, size, seq, ht, hk, hs, hr, hm, geo, tick, lim, cell_off, run_a, run_b, act_run,
-            act_off, st_index, st_start, st_x0, st_target, st_hold, left, zero_at, ctr, lg, pf, pk,
+            act_off, st_index, st_start, st_x0, st_target, st_hold, left, zero_at, ctr, lg, pf, pk, memo,
             waiting_on, hold_s, leave, dnt_ptr):
     """A held robot's cell is released: on from the stop, now; or, for a robot stalled while it
     held (a re-prediction's snapshot starts it at the stall's end, `st_start` > t), at the tick
@@ -591,8 +518,8 @@ def _resume(r, t, size, seq, ht, hk, hs, hr, hm, geo, tick, lim, cell_off, run_a
     st_start[r], st_x0[r], st_target[r], st_hold[r] = t, st_target[r], math.nan, -1
     waiting_on[r] = -1
     _plan_drive(r, t, geo, tick, lim, cell_off, run_a, run_b, act_run, act_off, st_index,
-                st_start, st_x0, st_target, left, zero_at, ctr, lg, pf, pk)
-    _free_leaves(r, pf, pk, geo, tick, cell_off, dnt_ptr, leave, left, ctr)
+                st_start, st_x0, st_target, left, zero_at, ctr, lg, pf, pk, memo)
+    _free_leaves(r, pf, pk, memo, geo, tick, cell_off, dnt_ptr, leave, left, ctr)
     size = _push(ht, hk, hs, hr, hm, size, pf[r, QT], pk[r, QK], seq, r, -2)
     return size, seq + 1
 
