@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controller.fleet import visits
 from controller.fleet.adg import ActionGraph
 from controller.fleet.timing import sc_deviation, sc_duration, sc_make, sc_prep, sc_time_at_p
 from planner.geometry.jit import njit
@@ -550,51 +551,11 @@ def flatten(adg: ActionGraph) -> FlatGraph:
     if cached is not None:
         return cached
     tb = adg.tables
-    n = adg.agents
     cell_off, run_off = tb.cell_off, tb.run_off
     run_a, run_b, run_turn = tb.run_a, tb.run_b, tb.turn
-    # actions per robot (actions.action_list): pause, then per run [rotate] drive pause
-    runs_of = np.diff(run_off)
-    rotates = np.zeros(len(run_a), dtype=bool)
-    rotates[:] = run_turn != 0.0
-    rotates[run_off[:-1][runs_of > 0]] = False  # the first run starts facing its way
-    per_run = 2 + rotates.astype(np.int64)  # actions a run adds
-    run_robot = np.repeat(np.arange(n, dtype=np.int64), runs_of)
-    counts = np.bincount(run_robot, weights=per_run, minlength=n).astype(np.int64) + (runs_of > 0)
-    act_off = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(counts, out=act_off[1:])
-    kinds = np.full(act_off[-1], PAUSE, dtype=np.int64)
-    act_run = np.full(act_off[-1], -1, dtype=np.int64)
-    # where each run's actions start: after its robot's first pause and the runs before it
-    before = np.cumsum(per_run) - per_run  # actions of all earlier runs (all robots)
-    first_of_robot = (before[run_off[:-1][runs_of > 0]] if len(run_a) else np.zeros(0, dtype=np.int64))
-    offset = np.zeros(n, dtype=np.int64)
-    offset[runs_of > 0] = first_of_robot
-    at = act_off[run_robot] + 1 + before - offset[run_robot] if len(run_a) else before
-    runs = np.arange(len(run_a), dtype=np.int64)
-    rot_at = at[rotates]
-    kinds[rot_at] = ROTATE
-    act_run[rot_at] = runs[rotates]
-    drive_at = at + rotates
-    kinds[drive_at] = DRIVE
-    act_run[drive_at] = runs
-    act_run[drive_at + 1] = runs  # the pause after it (its run, as action_list has it)
-    r, q, i, j = adg.dep_edges
-    g_to = cell_off[r] + j  # the waiting cell
-    g_from = cell_off[q] + i  # the cell whose leave releases it
-    o = np.argsort(g_to, kind="stable")
-    dep_ptr = np.zeros(cell_off[-1] + 1, dtype=np.int64)
-    np.cumsum(np.bincount(g_to, minlength=cell_off[-1]), out=dep_ptr[1:])
-    # dependents in the ADG's order: the edges, listed by (r, j) (build_adg's order, and the
-    # order of the loop above), sorted stably by the releasing cell
-    o2 = np.argsort(g_from, kind="stable")
-    dnt_ptr = np.zeros(cell_off[-1] + 1, dtype=np.int64)
-    np.cumsum(np.bincount(g_from, minlength=cell_off[-1]), out=dnt_ptr[1:])
-    flat = FlatGraph(
-        cell_off, run_off, run_a, run_b, run_turn,
-        np.array(act_off, dtype=np.int64), np.array(kinds, dtype=np.int64),
-        np.array(act_run, dtype=np.int64),
-        dep_ptr, q[o], i[o], dnt_ptr, r[o2], j[o2],
-    )
+    (act_off, kinds, act_run, dep_ptr, dep_q, dep_i, dnt_ptr, dnt_r,
+     dnt_j) = visits.flat_tables(cell_off, run_off, run_turn, *adg.dep_edges)
+    flat = FlatGraph(cell_off, run_off, run_a, run_b, run_turn, act_off, kinds, act_run, dep_ptr,
+                     dep_q, dep_i, dnt_ptr, dnt_r, dnt_j)
     adg.__dict__["_flat"] = flat
     return flat

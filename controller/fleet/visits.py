@@ -175,3 +175,53 @@ def dependencies(cell_off, cells, steps):
             er[at], eq[at], ei[at], ej[at] = r, q, h - cell_off[q], g - cell_off[r]
         k += nk
     return er[:k].copy(), eq[:k].copy(), ei[:k].copy(), ej[:k].copy(), before
+
+
+@njit(cache=True)
+def flat_tables(cell_off, run_off, run_turn, er, eq, ei, ej):
+    """The propagation's action and dependency arrays (`propagate.flatten`): (act_off, act_kind,
+    act_run, dep_ptr, dep_q, dep_i, dnt_ptr, dnt_r, dnt_j). Per robot its actions as
+    `actions.action_list` lists them (kinds 0 pause, 1 rotate, 2 drive; a run's drive and the
+    pause after it name the run, a rotate only where the run turns); per global cell the (q, i)
+    it waits for and the (r, j) its leave releases, each in the edges' order."""
+    n = len(cell_off) - 1
+    total = cell_off[n]
+    act_off = np.zeros(n + 1, dtype=np.int64)
+    for r in range(n):
+        k0, k1 = run_off[r], run_off[r + 1]
+        c = 1 if k1 > k0 else 0
+        for k in range(k0, k1):
+            c += 3 if k > k0 and run_turn[k] != 0.0 else 2
+        act_off[r + 1] = act_off[r] + c
+    kinds = np.zeros(act_off[n], dtype=np.int64)
+    act_run = np.full(act_off[n], -1, dtype=np.int64)
+    for r in range(n):
+        p = act_off[r] + 1  # after the first pause
+        for k in range(run_off[r], run_off[r + 1]):
+            if k > run_off[r] and run_turn[k] != 0.0:
+                kinds[p], act_run[p] = 1, k
+                p += 1
+            kinds[p], act_run[p] = 2, k
+            act_run[p + 1] = k  # the pause after the drive
+            p += 2
+    dep_ptr, dep_at = _csr(cell_off, total, er, ej)
+    dnt_ptr, dnt_at = _csr(cell_off, total, eq, ei)
+    return (act_off, kinds, act_run, dep_ptr, eq[dep_at], ei[dep_at], dnt_ptr, er[dnt_at],
+            ej[dnt_at])
+
+
+@njit(cache=True)
+def _csr(cell_off, total, robot, index):
+    """Pointers per global cell `cell_off[robot] + index` and the edges in that order, stably."""
+    ptr = np.zeros(total + 1, dtype=np.int64)
+    for e in range(len(robot)):
+        ptr[cell_off[robot[e]] + index[e] + 1] += 1
+    for g in range(total):
+        ptr[g + 1] += ptr[g]
+    fill = ptr[:total].copy()
+    at = np.empty(len(robot), dtype=np.int64)
+    for e in range(len(robot)):
+        g = cell_off[robot[e]] + index[e]
+        at[fill[g]] = e
+        fill[g] += 1
+    return ptr, at
