@@ -185,6 +185,8 @@ def robot_tables(paths: np.ndarray) -> RobotTables:
         paths = paths.reshape(0, 1, 2)  # no robots
     if paths.ndim != 3 or paths.shape[2] != 2:
         raise ValueError(f"paths must have the shape (N, T + 1, 2), got {paths.shape}")
+    if paths.shape[1] == 0 and paths.shape[0]:
+        raise ValueError(f"paths must hold each robot's start (T + 1 >= 1), got the shape {paths.shape}")
     *tables, bad = visits.robot_tables(paths)
     if bad >= 0:
         cells = tables[1]

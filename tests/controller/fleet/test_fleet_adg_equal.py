@@ -174,5 +174,8 @@ def test_the_kernels_on_odd_plans():
         r, q, _, j = adg.dep_edges
         assert (np.diff(r * 1000 * 1000 + q * 1000 + j) > 0).all()  # sorted by (r, q, j)
     assert build_adg(np.zeros((0, 5, 2), dtype=np.int64)).agents == 0
+    for shape in ((2, 0, 2), (1, 3, 3)):
+        with pytest.raises(ValueError, match="paths must"):
+            build_adg(np.zeros(shape, dtype=np.int64))
     with pytest.raises(ValueError, match=r"path jumps from \(2, 1\) to \(4, 1\)"):
         build_adg(np.array([[(1, 1), (1, 1), (2, 1), (4, 1)], [(5, 5)] * 4]))
