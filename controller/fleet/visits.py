@@ -6,7 +6,7 @@
   robot at a time.
 - `dependencies`: the visits of every cell in plan order, (cell, entry step, robot, index),
   by two stable counting sorts (the visits are made in (robot, index) order, so sorting by
-  step, then by cell, gives lexsort's order; stable comparison sorts for cells too far apart).
+  step, then by cell, gives lexsort's order; cells too far apart are renumbered first).
   Each visitor waits for the visitor before it, and an edge leave(q, i) -> enter(r, j) is
   dropped when r already waits for a later cell of q at an earlier cell of its own (the
   per-pair reduction of Hönig et al., RA-L 2019, Sec. IV).
@@ -113,7 +113,8 @@ def _stable_by(key, order, lo, span):
 @njit(cache=True)
 def dependencies(cell_off, cells, steps):
     """(r, q, i, j, before): robot r may enter its cell j only after robot q has left its cell
-    i, reduced, sorted by (r, q, j); `before`: the edges before the reduction."""
+    i, reduced, sorted by (r, q, j); `before`: the edges before the reduction. The cells'
+    bounding box must be small enough for a counting sort (`adg._dense` makes it so)."""
     n = len(cell_off) - 1
     total = len(steps)
     robot = np.empty(total, dtype=np.int64)
@@ -125,12 +126,8 @@ def dependencies(cell_off, cells, steps):
         order = _stable_by(steps, order, s_lo, s_hi - s_lo + 1)
         i_lo, j_lo = cells[:, 0].min(), cells[:, 1].min()
         span_i, span_j = cells[:, 0].max() - i_lo + 1, cells[:, 1].max() - j_lo + 1
-        if float(span_i) * float(span_j) < 4.0 * total + float(1 << 22):
-            key = (cells[:, 0] - i_lo) * span_j + (cells[:, 1] - j_lo)  # the cell, row-major
-            order = _stable_by(key, order, 0, span_i * span_j)
-        else:  # cells far apart: stable comparison sorts by j, then by i
-            order = order[np.argsort(cells[order, 1], kind="mergesort")]
-            order = order[np.argsort(cells[order, 0], kind="mergesort")]
+        key = (cells[:, 0] - i_lo) * span_j + (cells[:, 1] - j_lo)  # the cell, row-major
+        order = _stable_by(key, order, 0, span_i * span_j)
     inc = np.full(total, -1, dtype=np.int64)  # per visit (global cell) the visit it waits for
     before = 0
     for p in range(1, total):
