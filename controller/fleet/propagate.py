@@ -130,14 +130,13 @@ def _next_leave(r, pf, pk, memo, geo):
         xl = (m - a + 0.5) * c + rho
         if not xl <= target + 1e-12:
             break
-        if fresh < 0:
-            t = t0 + sc_time_at_p(_prep(pf, r), xl - x0)
-        else:  # a whole run from rest: the same curve and point as every such run's
-            v = memo[cls, fresh, m - a, 0]
-            if math.isnan(v):
-                v = sc_time_at_p(_prep(pf, r), xl - x0)
+        # a whole run from rest (fresh >= 0): the same curve and point as every such run's
+        v = memo[cls, fresh, m - a, 0] if fresh >= 0 else math.nan
+        if math.isnan(v):
+            v = sc_time_at_p(_prep(pf, r), xl - x0)
+            if fresh >= 0:
                 memo[cls, fresh, m - a, 0] = v
-            t = t0 + v
+        t = t0 + v
         m += 1
         if t >= now - 1e-12:
             if t < pf[r, LT]:
