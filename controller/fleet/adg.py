@@ -204,13 +204,8 @@ def fleet_robot_actions(paths: np.ndarray) -> tuple[RobotActions, ...]:
 
 
 def _dense(cells: np.ndarray) -> np.ndarray:
-    """`cells`, or, when their bounding box is too large for a counting sort, the same grouping
-    as small numbers (the row of each distinct cell, column 0)."""
-    if not len(cells):
-        return cells
-    span = cells.max(axis=0).astype(float) - cells.min(axis=0) + 1
-    if span[0] * span[1] < 4.0 * len(cells) + (1 << 22):
-        return cells
+    """The grouping of `cells` as small numbers (the row of each distinct cell, column 0), for
+    cells too far apart for `visits.dependencies`' counting sort."""
     ids = np.unique(cells, axis=0, return_inverse=True)[1].reshape(-1).astype(np.int64)
     return np.stack([ids, np.zeros_like(ids)], axis=1)
 
@@ -219,7 +214,9 @@ def build_adg(paths: np.ndarray, cell_size_m: float = 1.0) -> ActionGraph:
     """The ADG of a MAPF plan's `paths` (N, T + 1, 2): actions, dependencies, reduced
     (`visits.dependencies`: each visitor of a cell waits for the visitor before it)."""
     tables = robot_tables(paths)
-    r, q, i, j, before = visits.dependencies(tables.cell_off, _dense(tables.cells), tables.steps)
+    r, q, i, j, before = visits.dependencies(tables.cell_off, tables.cells, tables.steps)
+    if before < 0:  # cells far apart: renumbered
+        r, q, i, j, before = visits.dependencies(tables.cell_off, _dense(tables.cells), tables.steps)
     return ActionGraph(tables, (r, q, i, j), float(cell_size_m), int(before))
 
 

@@ -113,8 +113,9 @@ def _stable_by(key, order, lo, span):
 @njit(cache=True)
 def dependencies(cell_off, cells, steps):
     """(r, q, i, j, before): robot r may enter its cell j only after robot q has left its cell
-    i, reduced, sorted by (r, q, j); `before`: the edges before the reduction. The cells'
-    bounding box must be small enough for a counting sort (`adg._dense` makes it so)."""
+    i, reduced, sorted by (r, q, j); `before`: the edges before the reduction, or -1 (and no
+    edges) when the cells' bounding box is too large for a counting sort: call again with the
+    cells renumbered (`adg.build_adg` does)."""
     n = len(cell_off) - 1
     total = len(steps)
     robot = np.empty(total, dtype=np.int64)
@@ -126,6 +127,9 @@ def dependencies(cell_off, cells, steps):
         order = _stable_by(steps, order, s_lo, s_hi - s_lo + 1)
         i_lo, j_lo = cells[:, 0].min(), cells[:, 1].min()
         span_i, span_j = cells[:, 0].max() - i_lo + 1, cells[:, 1].max() - j_lo + 1
+        if float(span_i) * float(span_j) >= 4.0 * total + float(1 << 22):  # renumber them first
+            return (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64),
+                    np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), -1)
         key = (cells[:, 0] - i_lo) * span_j + (cells[:, 1] - j_lo)  # the cell, row-major
         order = _stable_by(key, order, 0, span_i * span_j)
     inc = np.full(total, -1, dtype=np.int64)  # per visit (global cell) the visit it waits for
