@@ -16,12 +16,11 @@ this process, as before.
 from __future__ import annotations
 
 import os
-import pickle
-import struct
 import sys
 import threading
 import time
 from dataclasses import dataclass
+from multiprocessing.connection import Connection
 from pathlib import Path as FsPath
 
 from controller.limits import RobotLimits
@@ -103,7 +102,8 @@ class RecordingWriter:
         self.args = (rrd, grid, trajectory, options)
         self.fork = fork
         self.pid = 0
-        self._to = self._back = -1
+        self._to: Connection | None = None  # to the copy: the execution and the report
+        self._back: Connection | None = None  # from the copy: its answer
         self.child_peak_rss_mb: float | None = None  # the copy's peak resident memory, when forked
 
     def __enter__(self) -> RecordingWriter:
@@ -131,28 +131,29 @@ class RecordingWriter:
             try:
                 os.close(to_w)
                 os.close(back_r)
-                code = _serve(to_r, back_w, self.args)
+                code = _serve(Connection(to_r, writable=False), Connection(back_w, readable=False), self.args)
             finally:
                 sys.stderr.flush()
                 os._exit(code)
         os.close(to_r)
         os.close(back_w)
-        self.pid, self._to, self._back = pid, to_w, back_r
+        self.pid = pid
+        self._to, self._back = Connection(to_w, readable=False), Connection(back_r, writable=False)
 
     def write(self, execution: Execution, report: dict) -> None:
         rrd, grid, trajectory, options = self.args
         reply = None
         if self.pid:
             try:
-                _send(self._to, pickle.dumps((execution, report), protocol=pickle.HIGHEST_PROTOCOL))
-                reply = _receive(self._back)
-            except OSError:  # the copy is gone (it could not import rerun, say): no answer
+                self._to.send((execution, report))
+                reply = self._back.recv()
+            except (OSError, EOFError):  # the copy is gone (it could not import rerun, say): no answer
                 pass
             self._close()
         if reply is None:  # not forked, or the copy failed before writing: write here
             _write(rrd, grid, trajectory, execution, report, options)
             return
-        kind, message, self.child_peak_rss_mb = pickle.loads(reply)
+        kind, message, self.child_peak_rss_mb = reply
         if kind == "ok":
             return
         if kind == "RecordingPathError":
@@ -160,23 +161,23 @@ class RecordingWriter:
         raise RuntimeError(f"writing the recording failed: {kind}: {message}")
 
     def _close(self) -> None:
-        for fd in (self._to, self._back):
-            if fd >= 0:
-                os.close(fd)
-        self._to = self._back = -1
+        for conn in (self._to, self._back):
+            if conn is not None:
+                conn.close()
+        self._to = self._back = None
         if self.pid:
             os.waitpid(self.pid, 0)
             self.pid = 0
 
 
-def _serve(inbox: int, outbox: int, args: tuple) -> int:
+def _serve(inbox: Connection, outbox: Connection, args: tuple) -> int:
     """The forked copy: import rerun now, then write the run that arrives (nothing if none does)."""
     import sim.recording  # noqa: F401  (the slow import, beside the parent's run)
 
-    data = _receive(inbox)
-    if data is None:  # the parent's run failed or was interrupted: no recording
+    try:
+        execution, report = inbox.recv()
+    except EOFError:  # the parent's run failed or was interrupted: no recording
         return 0
-    execution, report = pickle.loads(data)
     rrd, grid, trajectory, options = args
     try:
         _write(rrd, grid, trajectory, execution, report, options)
@@ -186,30 +187,5 @@ def _serve(inbox: int, outbox: int, args: tuple) -> int:
     import resource
 
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KB on Linux
-    _send(outbox, pickle.dumps((kind, message, peak_mb)))
+    outbox.send((kind, message, peak_mb))
     return 0
-
-
-def _send(fd: int, data: bytes) -> None:
-    view = memoryview(struct.pack("<Q", len(data)) + data)
-    while view:
-        view = view[os.write(fd, view):]
-
-
-def _receive(fd: int) -> bytes | None:
-    """One message from `_send`, or None at end of file."""
-    head = _read(fd, 8)
-    if head is None:
-        return None
-    return _read(fd, struct.unpack("<Q", head)[0])
-
-
-def _read(fd: int, n: int) -> bytes | None:
-    chunks, got = [], 0
-    while got < n:
-        chunk = os.read(fd, min(n - got, 1 << 20))
-        if not chunk:
-            return None
-        chunks.append(chunk)
-        got += len(chunk)
-    return b"".join(chunks)
