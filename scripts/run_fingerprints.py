@@ -9,8 +9,8 @@ contact query was skipped, a SHA-256 over every per-tick sample array and the no
 the largest cross-track error, the largest |robot - reference| (tracking deviation), the final
 position error, and the stepping loop's CPU per step. Run
 it on two trees (PYTHONPATH=an older tree for the other) and compare the hashes.
-`--solver-iterations N` sets Bullet's `numSolverIterations` (pybullet's default: 50) after the
-run's own engine settings, to see what fewer iterations would change.
+`--solver-iterations N` runs with `ExecutionConfig(solver_iterations=N)` instead of the default
+(20; pybullet's own is 50), to see what another count would change.
 """
 
 from __future__ import annotations
@@ -30,21 +30,20 @@ from controller.timing import parameterise
 from planner.base import solve
 from planner.problem import Problem
 from planner.registry import make_planner
-from sim.bullet import p
 from worlds.catalog import load_world
 
 ROOT = Path(__file__).resolve().parents[1]
 NAV2 = ROOT / "tests" / "data" / "rosmaps" / "nav2_warehouse" / "warehouse.yaml"
 
 
-def fingerprint(name: str) -> dict:
+def fingerprint(name: str, config: execute_module.ExecutionConfig) -> dict:
     if name == "nav2_warehouse":
         world, start, goal = load_world(NAV2), (771, 135), (634, 1566)
     else:
         world = load_world(name)
         start, goal = world.start_cell, world.goal_cell
     plan = solve(make_planner("apso"), Problem.from_cells(world.grid, start, goal), np.random.default_rng(0))
-    ex = execute_module.execute(world.grid, parameterise(plan.path, RobotLimits()))
+    ex = execute_module.execute(world.grid, parameterise(plan.path, RobotLimits()), config)
     s = ex.samples
     h = hashlib.sha256()
     for key in sorted(ex.samples):
@@ -72,19 +71,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--maps", default="map1,map2,map3,map4,map5,map6,nav2_warehouse")
     ap.add_argument("--solver-iterations", type=int, default=None, metavar="N")
     args = ap.parse_args(argv)
+    config = execute_module.ExecutionConfig()
     if args.solver_iterations is not None:
         if args.solver_iterations < 1:
             print(f"--solver-iterations must be >= 1, got {args.solver_iterations}", file=sys.stderr)
             return 2
-        own = execute_module.configure_engine
-
-        def configure(client, cfg):
-            own(client, cfg)
-            p.setPhysicsEngineParameter(numSolverIterations=args.solver_iterations, physicsClientId=client)
-
-        execute_module.configure_engine = configure
-    runs = [fingerprint(name) for name in args.maps.split(",") if name]
-    out = {"solver_iterations": args.solver_iterations, "runs": runs, "load_average_1min": os.getloadavg()[0]}
+        config = execute_module.ExecutionConfig(solver_iterations=args.solver_iterations)
+    runs = [fingerprint(name, config) for name in args.maps.split(",") if name]
+    load = os.getloadavg()[0]
+    out = {"solver_iterations": config.solver_iterations, "runs": runs, "load_average_1min": load}
     json.dump(out, sys.stdout, indent=1)
     sys.stdout.write("\n")
     return 0

@@ -139,6 +139,12 @@ class ExecutionConfig:
     # Wall-clock limit of the stepping loop [s]; default min(time limit + 300 s, 3600 s).
     wall_limit_s: float | None = None
     settle_steps: int = 48  # physics steps with the wheels held before t = 0 (robot settles)
+    # Bullet's constraint-solver iterations per step (pybullet's default is 50). The solver is
+    # two thirds of a step's time. On the paper maps and Nav2's warehouse, 20 iterations leave
+    # every simulated time equal to 50's and the path within the band that even 200 and 400
+    # iterations spread over (2-8 mm: the tracker amplifies rounding). The final position error
+    # grows from 0.1 mm to at most 1.1 mm. The fleet world uses 10.
+    solver_iterations: int = 20
     # Contact points farther apart than this are dropped from a manifold [m]. Bullet's default
     # (0.02 m) keeps ~4 stale points per rolling wheel, which halves the step rate of a moving
     # robot; 1 mm keeps one point per wheel and leaves the trajectory unchanged. Bullet keeps
@@ -160,6 +166,9 @@ class ExecutionConfig:
             value = getattr(self, name)
             if value is not None and not (value > 0):
                 raise ValueError(f"ExecutionConfig.{name} must be > 0, got {value!r}")
+        n = self.solver_iterations
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise ValueError(f"ExecutionConfig.solver_iterations must be an integer >= 1, got {n!r}")
 
     @property
     def steps_per_tick(self) -> int:
@@ -273,11 +282,13 @@ def release_free_heap() -> None:
 
 
 def configure_engine(client: int, cfg: ExecutionConfig) -> None:
-    """Fixed time step, deterministic pair order, the contact breaking threshold."""
+    """Fixed time step, deterministic pair order, the contact breaking threshold, the solver's
+    iteration count."""
     p.setPhysicsEngineParameter(
         fixedTimeStep=cfg.time_step_s,
         deterministicOverlappingPairs=1,
         contactBreakingThreshold=cfg.contact_breaking_threshold_m,
+        numSolverIterations=cfg.solver_iterations,
         physicsClientId=client,
     )
 

@@ -143,6 +143,7 @@ def execution_report(
         "physics_steps": execution.physics_steps,
         "time_step_s": config.time_step_s,
         "control_hz": 1.0 / config.control_dt_s,
+        "solver_iterations": config.solver_iterations,
         "wall_time_s": execution.wall_time_s,
         "wall_limited": execution.wall_limited,
         "build_time_s": execution.build_time_s,

@@ -21,8 +21,8 @@ disturbed robot goes it meets the real geometry. A mesh holds at most `MAX_BOXES
 The bodies carry no visual shapes: the run is headless, and the recording draws the boxes.
 
 The physics step is not where a big map costs: on Nav2's warehouse (1,866 boxes) a step with the
-mesh costs within a few per cent of one with the floor alone; Bullet's solver (50 iterations of
-cone friction on the wheels' contacts) is three quarters of a step's instructions. What the map
+mesh costs within a few per cent of one with the floor alone; Bullet's solver (cone friction on
+the wheels' contacts, `ExecutionConfig.solver_iterations` times) is most of a step. What the map
 does add is a contact query per step; `ObstacleProximity` lets the control loop skip it while
 the robot is provably far from every box.
 """

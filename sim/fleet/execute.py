@@ -126,8 +126,8 @@ def execute_fleet(
 
 def _run(client, grid, adg, limits, geo, cfg: FleetConfig, stalls, predicted_makespan_s, clock_driven):
     t_build = time.perf_counter()
-    configure_engine(client, ExecutionConfig(time_step_s=cfg.time_step_s))
-    p.setPhysicsEngineParameter(numSolverIterations=cfg.solver_iterations, physicsClientId=client)
+    engine = ExecutionConfig(time_step_s=cfg.time_step_s, solver_iterations=cfg.solver_iterations)
+    configure_engine(client, engine)
     world = build_world(client, grid)
     n = adg.agents
     dt = cfg.control_dt_s

@@ -88,10 +88,38 @@ def test_a_touch_that_finishes_is_a_collision():
         ex.raise_for_status()
 
 
-@pytest.mark.parametrize("kw", [dict(time_step_s=0.0), dict(control_hz=math.nan), dict(time_limit_s=-1.0)])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        dict(time_step_s=0.0),
+        dict(control_hz=math.nan),
+        dict(time_limit_s=-1.0),
+        dict(solver_iterations=0),
+        dict(solver_iterations=2.5),
+        dict(solver_iterations=True),
+    ],
+)
 def test_bad_config_rejected_by_name(kw):
     with pytest.raises(ValueError, match=next(iter(kw))):
         ExecutionConfig(**kw)
+
+
+@pytest.mark.parametrize("iterations", [None, 7])
+def test_the_engine_gets_the_configured_solver_iterations(iterations):
+    """`configure_engine` hands Bullet the iteration count: 20 by default, not pybullet's 50."""
+    from sim.bullet import p
+    from sim.execute import configure_engine
+
+    cfg = ExecutionConfig() if iterations is None else ExecutionConfig(solver_iterations=iterations)
+    client = p.connect(p.DIRECT)
+    try:
+        assert p.getPhysicsEngineParameters(physicsClientId=client)["numSolverIterations"] == 50
+        configure_engine(client, cfg)
+        params = p.getPhysicsEngineParameters(physicsClientId=client)
+    finally:
+        p.disconnect(physicsClientId=client)
+    assert params["numSolverIterations"] == (20 if iterations is None else iterations)
+    assert params["fixedTimeStep"] == cfg.time_step_s
 
 
 def test_release_free_heap_gives_freed_pages_back():
