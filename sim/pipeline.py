@@ -171,14 +171,17 @@ class RecordingWriter:
 
 
 def _serve(inbox: Connection, outbox: Connection, args: tuple) -> int:
-    """The forked copy: import rerun now, then write the run that arrives (nothing if none does)."""
-    import sim.recording  # noqa: F401  (the slow import, beside the parent's run)
+    """The forked copy: import rerun and ask git for the recording's properties now, then write
+    the run that arrives (nothing if none does)."""
+    from sim.recording import software_properties  # the slow import, beside the parent's run
 
+    software = software_properties()
     try:
         execution, report = inbox.recv()
     except EOFError:  # the parent's run failed or was interrupted: no recording
         return 0
     rrd, grid, trajectory, options = args
+    options = {**options, "software": software}
     try:
         _write(rrd, grid, trajectory, execution, report, options)
         kind, message = "ok", ""

@@ -210,6 +210,7 @@ def write_recording(
     properties: dict | None = None,
     report: dict | None = None,
     tolerances: Tolerances | None = None,
+    software: dict | None = None,
 ) -> FsPath:
     """Write the run to `path` (parent directories created) and return the path.
 
@@ -217,7 +218,8 @@ def write_recording(
     ...), flat str/number/bool values; the robot limits, the times, package versions and the git
     commit are added. `clearance_m` draws the grown band in the 2-D view. `report`: the run's
     `execution` object, whose status and ETA errors go into the summary. `tolerances`: the
-    tracker's (default `Tolerances()`), for the settle times (sim/settle.py). Raises
+    tracker's (default `Tolerances()`), for the settle times (sim/settle.py). `software`: the
+    `software` property as `software_properties()` gave it earlier (default: asked now). Raises
     RecordingPathError, before anything is written, when `path` cannot be written.
     """
     path = check_writable(path)
@@ -228,7 +230,7 @@ def write_recording(
     try:  # a write that fails (a full disk, /dev/full) is one error naming the file
         with pandas_hidden():
             _write_all(rec, path, grid, trajectory, execution, footprint_radius_m, properties or {},
-                       clearance_m, report, tolerances, duration)
+                       clearance_m, report, tolerances, duration, software)
     except (RuntimeError, OSError) as exc:
         if path.is_file():
             path.unlink()  # half a recording is no recording
@@ -238,13 +240,13 @@ def write_recording(
 
 
 def _write_all(rec, path, grid, trajectory, execution, radius, properties, clearance_m, report,
-               tolerances, duration) -> None:
+               tolerances, duration, software) -> None:
     """Every entity of the module docstring, then flush the file."""
     (x0, y0), (w, h) = grid.origin_m, grid.size_m
     rec.save(path, default_blueprint=blueprint(duration, (x0, y0, x0 + w, y0 + h)))
     try:
         origin = np.array(grid.origin_m, dtype=float)
-        _log_properties(rec, trajectory, execution, properties, clearance_m)
+        _log_properties(rec, trajectory, execution, properties, clearance_m, software)
         _log_summary(rec, trajectory, execution, origin, properties, clearance_m, report, tolerances)
         _log_static(rec, grid, trajectory, radius, origin)
         _log_top_down(rec, grid, trajectory, execution, origin, clearance_m)
@@ -290,7 +292,9 @@ def _times(trajectory: Trajectory, ex: Execution) -> dict:
     }
 
 
-def _log_properties(rec, trajectory: Trajectory, ex: Execution, properties: dict, clearance_m) -> None:
+def _log_properties(
+    rec, trajectory: Trajectory, ex: Execution, properties: dict, clearance_m, software: dict | None = None
+) -> None:
     run = dict(properties)
     if clearance_m is not None:
         run.setdefault("clearance_m", float(clearance_m))
@@ -311,12 +315,20 @@ def _log_properties(rec, trajectory: Trajectory, ex: Execution, properties: dict
         ),
     )
     rec.send_property("times", rr.AnyValues(**_times(trajectory, ex)))
+    if software is None:
+        software = software_properties()
+    rec.send_property("software", rr.AnyValues(**software))
+
+
+def software_properties() -> dict:
+    """The recording's `software` property: package versions and the git commit (git takes a
+    few tens of milliseconds, which a forked writer spends before the run's end)."""
     software = {f"version.{k}": v for k, v in package_versions(PACKAGES).items()}
     git = git_revision()
     software["git_commit"] = "unknown" if git is None else git["commit"]
     if git is not None:
         software["git_dirty"] = git["dirty"]
-    rec.send_property("software", rr.AnyValues(**software))
+    return software
 
 
 def _summary_markdown(
@@ -540,11 +552,17 @@ def _log_series(rec, ex: Execution, origin: np.ndarray, nav2_clip_s: float = np.
         static=True,
     )
     # Trail: the path so far, every 1 / TRAIL_HZ seconds and at the end.
+    # One row per strip, all sent in one call (a `log` per strip was a third of the recording's
+    # time on a long run).
     every = max(1, int(round(1.0 / (TRAIL_HZ * (t[1] - t[0])))) if n > 1 else 1)
-    for k in [*range(every, n, every), n - 1]:
-        rec.set_time(TIMELINE, duration=float(t[k]))
-        stride = max(1, every // 10, (k + 1) // TRAIL_POINTS)
-        rec.log("world/trail", rr.LineStrips3D([xyz[: k + 1 : stride]], radii=[0.015], colors=[RED]))
+    ends = [*range(every, n, every), n - 1]
+    strips = [xyz[: k + 1 : max(1, every // 10, (k + 1) // TRAIL_POINTS)] for k in ends]
+    rr.send_columns(
+        "world/trail",
+        indexes=[rr.TimeColumn(TIMELINE, duration=t[ends])],
+        columns=rr.LineStrips3D.columns(strips=strips, radii=[0.015] * len(ends), colors=[RED] * len(ends)),
+        recording=rec,
+    )
 
 
 def _log_nodes(rec, trajectory: Trajectory, ex: Execution, origin: np.ndarray, tolerances=None) -> None:
