@@ -91,6 +91,11 @@ def main(argv: list[str] | None = None) -> int:
     # re_sdk::log_sink ... Dropping data" after our one error line); its logger reads RUST_LOG
     # once, when rerun is imported (later, by the command). Off unless the user sets it.
     os.environ.setdefault("RUST_LOG", "off")
+    # numpy's OpenBLAS starts a thread per core at import (~70 ms of `apso run`'s start-up on two
+    # cores) and its idle threads spin beside the physics and the forked recording writer. Nothing
+    # here multiplies matrices big enough to use them, and batch workers are a process per core.
+    # Read once, when numpy is first imported (later, by the command); the user's setting wins.
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     parser = build_parser()
     args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
     if args.command is None:

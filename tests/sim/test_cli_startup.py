@@ -118,3 +118,35 @@ def test_apso_run_builds_the_world_and_plans_without_numba_on_the_paper_and_nav2
     assert out["kernels"] >= 10, out
     assert not out["numba"] and not out["scipy"], out
     assert out["nodes"]["map1"][1] > 0 and out["nodes"][str(NAV2_WAREHOUSE)][1] > 1000, out["nodes"]
+
+
+BLAS_THREADS = """
+import io, json, os, sys
+from contextlib import redirect_stdout
+import sim.cli
+with redirect_stdout(io.StringIO()):
+    code = sim.cli.main(["plan", "--world", "map1", "--json"])
+print(json.dumps({"code": code, "setting": os.environ.get("OPENBLAS_NUM_THREADS"),
+                  "threads": len(os.listdir("/proc/self/task"))}))
+"""
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="counts threads in Linux's /proc")
+@pytest.mark.parametrize("user", [None, "2"])
+def test_the_command_starts_numpy_without_blas_threads_unless_the_user_asks(user):
+    """`apso` sets OPENBLAS_NUM_THREADS=1 before numpy loads (its pool of spinning threads cost
+    start-up time and competed with the physics); a user's own setting is kept."""
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if user is not None:
+        env["OPENBLAS_NUM_THREADS"] = user
+    done = subprocess.run([sys.executable, "-c", BLAS_THREADS], capture_output=True, text=True,
+                          timeout=300, env=env)
+    assert done.returncode == 0, done.stderr
+    out = json.loads(done.stdout)
+    assert out["code"] == 0
+    if user is None:  # numpy and the planner loaded, no thread beside the main one
+        assert out["setting"] == "1" and out["threads"] == 1
+    else:
+        assert out["setting"] == user and out["threads"] >= 2
