@@ -140,11 +140,13 @@ class ExecutionConfig:
     wall_limit_s: float | None = None
     settle_steps: int = 48  # physics steps with the wheels held before t = 0 (robot settles)
     # Bullet's constraint-solver iterations per step (pybullet's default is 50). The solver is
-    # two thirds of a step's time. On the paper maps and Nav2's warehouse, 20 iterations leave
-    # every simulated time equal to 50's and the path within the band that even 200 and 400
-    # iterations spread over (2-8 mm: the tracker amplifies rounding). The final position error
-    # grows from 0.1 mm to at most 1.1 mm. The fleet world uses 10.
-    solver_iterations: int = 20
+    # two thirds of a step's time. 30 is the fewest that give the converged answer (400
+    # iterations) on the validation cases: on the paper maps and Nav2's warehouse the same
+    # simulated times, paths within the 2-8 mm band that 50 to 400 iterations spread over (the
+    # tracker amplifies rounding), final position errors <= 0.6 mm (0.1 mm at 50); a Burger with
+    # 12 V servos, saturated, lags by the same 0.847 s (20 iterations: 0.872 s, a wheel motor not
+    # quite converged). The fleet world uses 10.
+    solver_iterations: int = 30
     # Contact points farther apart than this are dropped from a manifold [m]. Bullet's default
     # (0.02 m) keeps ~4 stale points per rolling wheel, which halves the step rate of a moving
     # robot; 1 mm keeps one point per wheel and leaves the trajectory unchanged. Bullet keeps
