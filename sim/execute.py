@@ -140,12 +140,13 @@ class ExecutionConfig:
     wall_limit_s: float | None = None
     settle_steps: int = 48  # physics steps with the wheels held before t = 0 (robot settles)
     # Bullet's constraint-solver iterations per step (pybullet's default is 50). The solver is
-    # two thirds of a step's time. 30 is the fewest that give the converged answer (400
-    # iterations) on the validation cases: on the paper maps and Nav2's warehouse the same
-    # simulated times, paths within the 2-8 mm band that 50 to 400 iterations spread over (the
-    # tracker amplifies rounding), final position errors <= 0.6 mm (0.1 mm at 50); a Burger with
-    # 12 V servos, saturated, lags by the same 0.847 s (20 iterations: 0.872 s, a wheel motor not
-    # quite converged). The fleet world uses 10.
+    # two thirds of a step's time. Fewer iterations leave the wheels' friction a little short of
+    # converged, so a wheel slips a little more. The tracker makes that up while the motors have
+    # speed in reserve: on the paper maps and Nav2's warehouse 30 iterations give the same
+    # simulated times as 50 to 400, paths within the 2-8 mm band those spread over (the tracker
+    # amplifies rounding), final position errors <= 0.6 mm (0.1 mm at 50). A robot whose motors
+    # saturate cannot make it up: 8 m at a Burger's 12 V servo speed lags 25 ms more than with
+    # 100-400 iterations (0.065 %; 50: 12.5 ms, 20: 37.5 ms). The fleet world uses 10.
     solver_iterations: int = 30
     # Contact points farther apart than this are dropped from a manifold [m]. Bullet's default
     # (0.02 m) keeps ~4 stale points per rolling wheel, which halves the step rate of a moving
