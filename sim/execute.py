@@ -57,6 +57,9 @@ SAMPLE_FIELDS = (
 STATUSES = ("ok", "collision", "timeout")
 WALL_LIMIT_MARGIN_S = 300.0  # default wall limit: the simulated limit in wall seconds + this...
 WALL_LIMIT_MAX_S = 3600.0  # ...but at most this [s]
+# One physics step is not interruptible: a step of 1,000 iterations takes about 1.5 ms here, and
+# a billion would never end, so larger counts are refused.
+MAX_SOLVER_ITERATIONS = 1000
 
 
 CONTACT_TOL_M = 0.0  # a manifold point counts as a contact at distance <= this [m]
@@ -170,8 +173,9 @@ class ExecutionConfig:
             if value is not None and not (value > 0):
                 raise ValueError(f"ExecutionConfig.{name} must be > 0, got {value!r}")
         n = self.solver_iterations
-        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            raise ValueError(f"ExecutionConfig.solver_iterations must be an integer >= 1, got {n!r}")
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_SOLVER_ITERATIONS:
+            top = MAX_SOLVER_ITERATIONS
+            raise ValueError(f"ExecutionConfig.solver_iterations must be an integer in 1..{top}, got {n!r}")
 
     @property
     def steps_per_tick(self) -> int:

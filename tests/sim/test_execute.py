@@ -95,6 +95,7 @@ def test_a_touch_that_finishes_is_a_collision():
         dict(control_hz=math.nan),
         dict(time_limit_s=-1.0),
         dict(solver_iterations=0),
+        dict(solver_iterations=10**9),
         dict(solver_iterations=2.5),
         dict(solver_iterations=True),
     ],
