@@ -10,7 +10,7 @@ the largest cross-track error, the largest |robot - reference| (tracking deviati
 position error, and the stepping loop's CPU per step. Run
 it on two trees (PYTHONPATH=an older tree for the other) and compare the hashes.
 `--solver-iterations N` runs with `ExecutionConfig(solver_iterations=N)` instead of the default
-(30; pybullet's own is 50), to see what another count would change.
+(20; pybullet's own is 50), to see what another count would change.
 """
 
 from __future__ import annotations

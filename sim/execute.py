@@ -145,12 +145,14 @@ class ExecutionConfig:
     # Bullet's constraint-solver iterations per step (pybullet's default is 50). The solver is
     # two thirds of a step's time. Fewer iterations leave the wheels' friction a little short of
     # converged, so a wheel slips a little more. The tracker makes that up while the motors have
-    # speed in reserve: on the paper maps and Nav2's warehouse 30 iterations give the same
+    # speed in reserve: on the paper maps and Nav2's warehouse 20 iterations give the same
     # simulated times as 50 to 400, paths within the 2-8 mm band those spread over (the tracker
-    # amplifies rounding), final position errors <= 0.6 mm (0.1 mm at 50). A robot whose motors
-    # saturate cannot make it up: 8 m at a Burger's 12 V servo speed lags 25 ms more than with
-    # 100-400 iterations (0.065 %; 50: 12.5 ms, 20: 37.5 ms). The fleet world uses 10.
-    solver_iterations: int = 30
+    # amplifies rounding), final position errors <= 1.1 mm (0.1 mm at 50). A robot whose motors
+    # saturate cannot make it up: 8 m at a Burger's 12 V servo speed lags 37.5 ms more than with
+    # 100-400 iterations (0.097 %; 50: 12.5 ms, 30: 25 ms, 10: 112.5 ms), three ticks of the
+    # 80 Hz control, a tenth of the 1 % a validation gate allows. 30 iterations cost a
+    # quarter more time per step. The fleet world uses 10.
+    solver_iterations: int = 20
     # Contact points farther apart than this are dropped from a manifold [m]. Bullet's default
     # (0.02 m) keeps ~4 stale points per rolling wheel, which halves the step rate of a moving
     # robot; 1 mm keeps one point per wheel and leaves the trajectory unchanged. Bullet keeps

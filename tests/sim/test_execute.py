@@ -107,7 +107,7 @@ def test_bad_config_rejected_by_name(kw):
 
 @pytest.mark.parametrize("iterations", [None, 7])
 def test_the_engine_gets_the_configured_solver_iterations(iterations):
-    """`configure_engine` hands Bullet the iteration count: 30 by default, not pybullet's 50."""
+    """`configure_engine` hands Bullet the iteration count: 20 by default, not pybullet's 50."""
     from sim.bullet import p
     from sim.execute import configure_engine
 
@@ -119,7 +119,7 @@ def test_the_engine_gets_the_configured_solver_iterations(iterations):
         params = p.getPhysicsEngineParameters(physicsClientId=client)
     finally:
         p.disconnect(physicsClientId=client)
-    assert params["numSolverIterations"] == (30 if iterations is None else iterations)
+    assert params["numSolverIterations"] == (20 if iterations is None else iterations)
     assert params["fixedTimeStep"] == cfg.time_step_s
 
 
