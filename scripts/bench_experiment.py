@@ -5,7 +5,9 @@
 
 Each measurement is a fresh `python -m sim.cli experiment ... --workers W` on a new results
 file (imports, validation, warm-up and the fsyncs included), timed from outside; worker counts
-alternate within each repeat so slow drifts in machine load hit them alike. The default batch
+alternate within each repeat so slow drifts in machine load hit them alike. An unmeasured 1-seed
+batch runs first (`--no-warm-up` skips it): a one-time kernel build inside the first measured
+repeat once made it 69 s instead of 29 s. The default batch
 is issue 10's: 6 paper maps x apso, astar, thetastar, optimal, birrt x 40 seeds = 1,200 runs.
 Prints one JSON object: every measurement, per worker count the median wall time and runs/s,
 the CPU seconds the run used, how many cores other processes took meanwhile (from /proc/stat:
@@ -55,6 +57,16 @@ def _machine_busy_s() -> float | None:
         return None
     idle = fields[3] + (fields[4] if len(fields) > 4 else 0)  # idle + iowait
     return (sum(fields[:8]) - idle) / os.sysconf("SC_CLK_TCK")
+
+
+def warm_up_batch(args: argparse.Namespace, tmp: Path) -> float | None:
+    """The batch with one seed and one worker, not counted (None with --no-warm-up): one-time
+    kernel builds and cold file caches land here instead of in the first measured repeat."""
+    if args.no_warm_up:
+        return None
+    wall = measure(argparse.Namespace(**{**vars(args), "seeds": 1}), 1, tmp / "warm.jsonl")["wall_s"]
+    print(f"warm-up (1 seed, 1 worker, not counted): {wall:.2f} s", file=sys.stderr)
+    return wall
 
 
 def measure(args: argparse.Namespace, workers: int, out: Path) -> dict:
@@ -136,6 +148,7 @@ def profile(args: argparse.Namespace, counts: list[int]) -> dict:
     `--repeat`; then what bounds N workers against 1 (see the module docstring)."""
     runs = []
     with tempfile.TemporaryDirectory(prefix="bench_experiment_") as tmp:
+        warm_up_batch(args, Path(tmp))
         for rep in range(args.repeat):
             for w in counts:
                 cmd = [sys.executable, str(Path(__file__).resolve()), "--profile-child", str(w),
@@ -196,6 +209,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--algorithms", default=",".join(ALGORITHMS))
     ap.add_argument("--workers", default="1,2", help="worker counts, the first is the baseline")
     ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--no-warm-up", action="store_true",
+                    help="skip the unmeasured 1-seed batch that runs first (one-time builds, cold caches)")
     ap.add_argument("--start-method", choices=("auto", "fork", "spawn"), default="auto")
     ap.add_argument("--clearance", type=float, default=0.25)
     ap.add_argument("--profile", action="store_true",
@@ -219,6 +234,7 @@ def main(argv: list[str] | None = None) -> int:
     load_before = os.getloadavg()
     measurements = []
     with tempfile.TemporaryDirectory(prefix="bench_experiment_") as tmp:
+        warm_up_s = warm_up_batch(args, Path(tmp))
         for rep in range(args.repeat):
             for w in counts:
                 m = measure(args, w, Path(tmp) / f"r{rep}_w{w}.jsonl")
@@ -255,6 +271,7 @@ def main(argv: list[str] | None = None) -> int:
         for w in counts[1:]
     }
     doc = {
+        "warm_up_s": warm_up_s,
         "batch": {"maps": args.maps, "algorithms": args.algorithms, "seeds": args.seeds,
                   "runs": len(args.maps) * len(args.algorithms) * args.seeds, "clearance_m": args.clearance},
         "cpus": os.cpu_count(),
