@@ -146,7 +146,7 @@ class ExecutionConfig:
     # two thirds of a step's time. Fewer iterations leave the wheels' friction a little short of
     # converged, so a wheel slips a little more. The tracker makes that up while the motors have
     # speed in reserve: on the paper maps and Nav2's warehouse 20 iterations give the same
-    # simulated times as 50 to 400, paths within the 2-8 mm band those spread over (the tracker
+    # simulated times as 50 to 400, paths within the 1-9 mm band those spread over (the tracker
     # amplifies rounding), final position errors <= 1.1 mm (0.1 mm at 50). A robot whose motors
     # saturate cannot make it up: 8 m at a Burger's 12 V servo speed lags 37.5 ms more than with
     # 100-400 iterations (0.097 %; 50: 12.5 ms, 30: 25 ms, 10: 112.5 ms), three ticks of the
