@@ -1,3 +1,5 @@
+import math
+
 import numpy as np
 import pytest
 
@@ -174,14 +176,22 @@ def test_obstacle_proximity_never_calls_a_point_within_reach_far(shape, cell, de
     grid = Grid(rng.random(shape) < density, cell_size_m=cell)
     prox = obstacle_proximity(grid, reach)
     w, h = grid.size_m
-    far = 0
+    # A point this far from every obstacle is called far: its tile and any blocked tile are more
+    # than ceil(reach / tile) + 1 tiles apart (Chebyshev), the margin the gate adds.
+    clear_m = (math.ceil(reach / prox.tile_m) + 2) * prox.tile_m * math.sqrt(2.0)
+    far = clear = 0
     for x, y in rng.uniform((-0.2, -0.2), (w + 0.2, h + 0.2), size=(3000, 2)):
+        inside = 0 <= x < w and 0 <= y < h
+        distance = _distance_to_obstacles(grid, x, y) if inside else 0.0
         if not prox.is_near(x, y):
             far += 1
-            assert 0 <= x < w and 0 <= y < h
-            assert _distance_to_obstacles(grid, x, y) > reach
-    if shape[0] * cell > 3 * (reach + 2 * prox.tile_m) and density < 0.005:
-        assert far > 0  # an open map of a few metres has tiles out of reach
+            assert inside and distance > reach
+        elif inside and distance > clear_m:
+            raise AssertionError(f"({x}, {y}) is {distance} m clear (> {clear_m}) but called near")
+        clear += inside and distance > clear_m
+    assert far >= clear
+    if shape[0] * cell > 3 * (reach + 2 * prox.tile_m) and density == 0.0:
+        assert clear > 0  # an empty map of a few metres has points well clear of its walls
 
 
 def test_obstacle_proximity_calls_an_odd_pose_near():
