@@ -112,6 +112,13 @@ def snap_point(point: np.ndarray, cell_m: float, clearance_m: float, snap_m: flo
     return q if np.hypot(*(q - point)) <= snap_m else np.array(point, dtype=np.float64)
 
 
+def _sorted_distinct(a: np.ndarray) -> np.ndarray:
+    """`np.unique` of a 1-D array of finite floats, the same values in the same order (the same
+    sort), without `np.unique`: numpy imports `numpy.ma` on its first call, ~30 ms of `apso run`."""
+    a = np.sort(a)
+    return a[np.concatenate(([True], a[1:] != a[:-1]))] if len(a) else a
+
+
 def lattice_points(point: np.ndarray, cell_m: float, clearance_m: float, radius_cells: int) -> np.ndarray:
     """(m, 2) points of the grown-cell corner lattice within `radius_cells` cells of `point`.
 
@@ -122,7 +129,7 @@ def lattice_points(point: np.ndarray, cell_m: float, clearance_m: float, radius_
     for v in point:
         k = np.arange(np.floor(v / s) - r, np.ceil(v / s) + r + 1)
         lines = np.concatenate([k * s + c, k * s - c])
-        axes.append(np.unique(lines[np.abs(lines - v) <= r * s]))
+        axes.append(_sorted_distinct(lines[np.abs(lines - v) <= r * s]))
     gx, gy = np.meshgrid(axes[0], axes[1], indexing="ij")
     return np.column_stack([gx.ravel(), gy.ravel()])
 

@@ -95,6 +95,7 @@ with jit.record_calls() as seen:
         nodes[name] = [plan.path.nodes, len(world.shelf_boxes)]
 missed = sorted({(k, repr(a)) for k, a in seen if a not in (jit.REGISTRY[k]._aot or {})})
 print(json.dumps({"numba": "numba" in sys.modules, "scipy": "scipy" in sys.modules,
+                  "numpy_ma": "numpy.ma" in sys.modules,
                   "kernels": len({k for k, _ in seen}), "missed": missed, "nodes": nodes,
                   "loaded": any(any(t.values()) for t in aot._tables.values())}))
 """
@@ -102,7 +103,7 @@ print(json.dumps({"numba": "numba" in sys.modules, "scipy": "scipy" in sys.modul
 
 def test_apso_run_builds_the_world_and_plans_without_numba_on_the_paper_and_nav2_maps():
     """Issue 17: `apso run`'s world build and plan (the six paper maps, Nav2's warehouse at 0.03 m)
-    call only kernels the ahead-of-time module has; neither numba nor scipy is imported."""
+    call only kernels the ahead-of-time module has; neither numba nor scipy nor numpy.ma is imported."""
     from planner.geometry import aot
 
     done = subprocess.run(
@@ -117,6 +118,7 @@ def test_apso_run_builds_the_world_and_plans_without_numba_on_the_paper_and_nav2
     assert out["missed"] == []
     assert out["kernels"] >= 10, out
     assert not out["numba"] and not out["scipy"], out
+    assert not out["numpy_ma"], out  # np.unique's first call imports it: ~30 ms (planner/search/prune.py)
     assert out["nodes"]["map1"][1] > 0 and out["nodes"][str(NAV2_WAREHOUSE)][1] > 1000, out["nodes"]
 
 
