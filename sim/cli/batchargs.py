@@ -9,29 +9,44 @@ between them on purpose (what --report writes, how many figures) is a parameter 
 from __future__ import annotations
 
 import argparse
-import logging
 import sys
 from pathlib import Path
 
 from sim.cli.types import given, number
 
+_HANDLER: type | None = None  # the logging handler class, made on first use (see _handler_class)
 
-class _StderrHandler(logging.Handler):
-    """Warnings of the runner and the results reader as 'apso experiment: warning: ...' lines
-    on the stderr of the moment (a test may swap sys.stderr); `command` names who warns."""
 
-    command = "apso experiment"
+def _handler_class() -> type:
+    """The stderr handler's class, defined when a batch first asks for it: `logging` (with
+    `traceback`, ~20 ms) is imported by no other part of `apso plan` or `apso run`."""
+    global _HANDLER
+    if _HANDLER is None:
+        import logging
 
-    def emit(self, record: logging.LogRecord) -> None:
-        print(f"{self.command}: warning: {record.getMessage()}", file=sys.stderr)
+        class _StderrHandler(logging.Handler):
+            """Warnings of the runner and the results reader as 'apso experiment: warning: ...'
+            lines on the stderr of the moment (a test may swap sys.stderr); `command` names who
+            warns."""
+
+            command = "apso experiment"
+
+            def emit(self, record: logging.LogRecord) -> None:
+                print(f"{self.command}: warning: {record.getMessage()}", file=sys.stderr)
+
+        _HANDLER = _StderrHandler
+    return _HANDLER
 
 
 def log_to_stderr(command: str = "apso experiment") -> None:
     """Send the `sim` loggers' warnings to stderr as '`command`: warning: ...' lines (once)."""
+    import logging
+
+    handler_class = _handler_class()
     logger = logging.getLogger("sim")
-    handler = next((h for h in logger.handlers if isinstance(h, _StderrHandler)), None)
+    handler = next((h for h in logger.handlers if isinstance(h, handler_class)), None)
     if handler is None:
-        handler = _StderrHandler(logging.WARNING)
+        handler = handler_class(logging.WARNING)
         logger.addHandler(handler)
     handler.command = command
     if logger.level == logging.NOTSET or logger.level > logging.WARNING:
