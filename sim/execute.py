@@ -154,9 +154,10 @@ class ExecutionConfig:
     # quarter more time per step. The fleet world uses 10.
     solver_iterations: int = 20
     # Contact points farther apart than this are dropped from a manifold [m]. Bullet's default
-    # (0.02 m) keeps ~4 stale points per rolling wheel, which halves the step rate of a moving
-    # robot; 1 mm keeps one point per wheel and leaves the trajectory unchanged. Bullet keeps
-    # this value process-wide, so `configure_engine` sets it before every run.
+    # (0.02 m) keeps ~4 points per rolling wheel, two of them stale, which halves the step rate
+    # of a moving robot; 1 mm keeps the two where the tread's edges touch the floor and leaves
+    # the trajectory unchanged. Bullet keeps this value process-wide, so `configure_engine` sets
+    # it before every run.
     contact_breaking_threshold_m: float = 0.001
     # Skip a physics step's contact query while no obstacle is within the robot's reach
     # (sim.world.ObstacleProximity): the same contacts, fewer queries on a big, open map.

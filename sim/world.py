@@ -199,7 +199,7 @@ class ObstacleProximity:
 
 # Side of an `ObstacleProximity` tile [m] (at least one cell). Any side is exact; a small one
 # skips more queries in aisles: on Nav2's warehouse the robot's contact query is skipped on 9,267
-# of 15,450 steps with 0.1 m tiles, 3,495 with 0.5 m. The tile grid is 1/100 of the map's cells.
+# of 15,450 steps with 0.1 m tiles (3 x 3 cells there), 3,495 with 0.5 m.
 TILE_M = 0.1
 
 
