@@ -150,14 +150,20 @@ def _hits_blocked(blocked, s, c, tol, x0, y0, x1, y1, seam_pass):
     return False
 
 
-@njit(cache=True)
-def _segment_valid(blocked, s, c, tol, x0, y0, x1, y1):
+@njit(cache=True, inline="always")
+def _inside_border(blocked, s, c, tol, x0, y0, x1, y1):
+    """Both endpoints at least c - tol inside the map's border: the map shrunk by c is convex,
+    so then the whole segment is."""
     height, width = blocked.shape
-    # Border: the map shrunk by c is convex, so both endpoints inside means the whole segment is.
     lo = c - tol
     hix = width * s - c + tol
     hiy = height * s - c + tol
-    if not (lo <= x0 <= hix and lo <= x1 <= hix and lo <= y0 <= hiy and lo <= y1 <= hiy):
+    return lo <= x0 <= hix and lo <= x1 <= hix and lo <= y0 <= hiy and lo <= y1 <= hiy
+
+
+@njit(cache=True)
+def _segment_valid(blocked, s, c, tol, x0, y0, x1, y1):
+    if not _inside_border(blocked, s, c, tol, x0, y0, x1, y1):
         return False
     if not (math.isfinite(x0) and math.isfinite(y0) and math.isfinite(x1) and math.isfinite(y1)):
         return False

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.geometry.clearcells import blocked_in, point_deep, sat_table, tables
-from planner.geometry.collision import _hits_open_box, segment_valid_compiled
+from planner.geometry.collision import _hits_open_box, _inside_border, segment_valid_compiled
 from planner.geometry.jit import njit
 from planner.problem import Problem
 
@@ -77,6 +77,17 @@ def _ok(blocked, s, c, tol, x0, y0, x1, y1):
     return segment_valid_compiled(blocked, s, c, tol, x0, y0, x1, y1)
 
 
+@njit(cache=True, inline="always")
+def _half_plane(quad, ray):
+    """Two neighbouring free quadrants k, k + 1, the other two blocked, and the ray between
+    those two (k + 3) blocked: the free space around the point is a half-plane."""
+    for k in range(4):
+        if (quad[k] and quad[(k + 1) % 4] and not quad[(k + 2) % 4] and not quad[(k + 3) % 4]
+                and not ray[(k + 3) % 4]):
+            return True
+    return False
+
+
 @njit(cache=True)
 def _is_wall(blocked, s, c, tol, x, y, r):
     """Is the free space around the valid point (x, y) a half-plane (probes of length r)?
@@ -95,11 +106,7 @@ def _is_wall(blocked, s, c, tol, x, y, r):
         rx = r if k == 0 else (-r if k == 2 else 0.0)
         ry = r if k == 1 else (-r if k == 3 else 0.0)
         ray[k] = _ok(blocked, s, c, tol, x, y, x + rx, y + ry)
-    for k in range(4):
-        if (quad[k] and quad[(k + 1) % 4] and not quad[(k + 2) % 4] and not quad[(k + 3) % 4]
-                and not ray[(k + 3) % 4]):
-            return True
-    return False
+    return _half_plane(quad, ray)
 
 
 @njit(cache=True, inline="always")
@@ -150,11 +157,7 @@ def _probe_valid(blocked, s, c, tol, x0, y0, x1, y1, boxes, nb):
     """The exact kernel's answer on the probe (x0, y0)-(x1, y1) at c > tol, testing only the
     open boxes boxes[:nb] (`_is_wall_near` collects them): the same border test, and the same
     `_hits_open_box` on the same bounds, as `segment_valid_compiled`."""
-    height, width = blocked.shape
-    lo = c - tol
-    hix = width * s - c + tol
-    hiy = height * s - c + tol
-    if not (lo <= x0 <= hix and lo <= x1 <= hix and lo <= y0 <= hiy and lo <= y1 <= hiy):
+    if not _inside_border(blocked, s, c, tol, x0, y0, x1, y1):
         return False
     dx = x1 - x0
     dy = y1 - y0
@@ -203,11 +206,7 @@ def _is_wall_near(blocked, s, c, tol, x, y, r, boxes):
         rx = r if k == 0 else (-r if k == 2 else 0.0)
         ry = r if k == 1 else (-r if k == 3 else 0.0)
         ray[k] = _probe_valid(blocked, s, c, tol, x, y, x + rx, y + ry, boxes, nb)
-    for k in range(4):
-        if (quad[k] and quad[(k + 1) % 4] and not quad[(k + 2) % 4] and not quad[(k + 3) % 4]
-                and not ray[(k + 3) % 4]):
-            return True
-    return False
+    return _half_plane(quad, ray)
 
 
 @njit(cache=True)
